@@ -1,0 +1,1 @@
+//! ste-infer (placeholder).

@@ -1,0 +1,1 @@
+//! ste-kg (placeholder).

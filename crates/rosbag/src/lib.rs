@@ -1,0 +1,1 @@
+//! rosbag2 bags (placeholder: filled in by the bag work).

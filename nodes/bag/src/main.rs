@@ -1,0 +1,2 @@
+//! `bag`: the ste-vln bag tool (placeholder).
+fn main() {}

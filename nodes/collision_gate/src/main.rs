@@ -1,0 +1,2 @@
+//! collision_gate (placeholder).
+fn main() {}

@@ -1,0 +1,2 @@
+//! kg (placeholder).
+fn main() {}

@@ -1,0 +1,1 @@
+//! Integration tests of ste-vln, one module per area.
