@@ -1,1 +1,3 @@
-//! Integration tests of ste-vln, one module per area.
+//! Integration tests of ste-vln: one binary, one module per area.
+
+mod support;
