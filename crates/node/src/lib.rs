@@ -7,6 +7,15 @@
 //! - [`qos`]: REP-2003 presets (sensor data, commands, latched) with per-topic `qos_overrides`.
 //! - [`domain_id_from_env`]: `ROS_DOMAIN_ID`, validated.
 //! - [`shm`]: iceoryx2 channel with sender liveness (dead / silent / gone).
+//! - [`dds::RosNode`]: the ROS 2 node on ros2-client/RustDDS: typed [`Publisher`] and
+//!   [`Subscription`] (malformed samples dropped and counted), parameter services with
+//!   descriptions and ranges, `use_sim_time` + `/clock`, `/rosout` via [`init_tracing`],
+//!   [`Diagnostics`].
+//! - [`Core`] and [`Driver`]: a clock-injected core fed by subscriptions and timers;
+//!   [`Shutdown`]: SIGINT/SIGTERM with a last-output hook.
+//!
+//! ROS distribution: cargo feature `jazzy` (default; PyPI rclpy peers) or `humble`
+//! (`--no-default-features --features humble`, the Leo); only the GID format differs.
 //!
 //! Does not: install a tracing subscriber (binaries call [`init_tracing`]), define message
 //! types (that is `ste-msgs`), or contain node logic (cores are I/O-free structs).
@@ -14,9 +23,21 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
 pub mod args;
+pub mod dds;
+pub mod driver;
+pub mod logging;
 pub mod params;
 pub mod qos;
 pub mod shm;
+pub mod shutdown;
+
+pub use args::RosArgs;
+pub use dds::{Diagnostics, NodeError, Publisher, RosNode, Subscription};
+pub use driver::{Core, Driver};
+pub use logging::init_tracing;
+pub use params::{ParamDecl, ParamStore, ParamValue, Range};
+pub use qos::QosPreset;
+pub use shutdown::Shutdown;
 
 /// Errors reading the environment.
 #[derive(Debug, thiserror::Error, PartialEq)]

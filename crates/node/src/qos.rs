@@ -5,7 +5,7 @@
 //! `...durability: volatile | transient_local`, `...history: keep_last | keep_all`,
 //! `...depth: N` (`publisher` instead of `subscription` for writers).
 
-use ros2_client::ros2::{QosPolicies, QosPolicyBuilder, policy};
+use ros2_client::QosProfile;
 
 use crate::params::{ParamStore, ParamValue, QOS_PREFIX};
 
@@ -114,26 +114,30 @@ impl Qos {
         Ok(self)
     }
 
-    /// As RustDDS policies.
-    pub fn policies(&self) -> QosPolicies {
-        let b = QosPolicyBuilder::new()
-            .reliability(if self.reliable {
-                policy::Reliability::Reliable {
-                    max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+    /// As a ros2-client QoS profile.
+    pub fn profile(&self) -> QosProfile {
+        use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+        QosProfile {
+            reliability: if self.reliable {
+                Reliability::Reliable {
+                    when_full: WhenFull::DEFAULT,
                 }
             } else {
-                policy::Reliability::BestEffort
-            })
-            .durability(if self.transient_local {
-                policy::Durability::TransientLocal
+                Reliability::BestEffort
+            },
+            durability: if self.transient_local {
+                Durability::TransientLocal
             } else {
-                policy::Durability::Volatile
-            })
-            .history(match self.depth {
-                Some(depth) => policy::History::KeepLast { depth },
-                None => policy::History::KeepAll,
-            });
-        b.build()
+                Durability::Volatile
+            },
+            history: match self.depth {
+                Some(depth) => History::KeepLast {
+                    depth: usize::try_from(depth).unwrap_or(1),
+                },
+                None => History::KeepAll,
+            },
+            ..QosProfile::subscription_default()
+        }
     }
 }
 

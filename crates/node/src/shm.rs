@@ -69,6 +69,8 @@ pub enum Liveness {
     SenderLeft,
 }
 
+type Factory<T> = PubSubFactory<ipc::Service, T, ()>;
+
 fn node_name(service: &str, role: &str) -> Result<NodeName, ShmError> {
     NodeName::new(&format!("{service}/{role}")).map_err(|e| setup(service, "name node")(&e))
 }
@@ -76,7 +78,7 @@ fn node_name(service: &str, role: &str) -> Result<NodeName, ShmError> {
 fn open<T: ZeroCopySend + Debug + Copy + 'static>(
     service: &str,
     role: &str,
-) -> Result<(Node<ipc::Service>, PubSubFactory<ipc::Service, T, ()>), ShmError> {
+) -> Result<(Node<ipc::Service>, Factory<T>), ShmError> {
     let node = NodeBuilder::new()
         .name(&node_name(service, role)?)
         .create::<ipc::Service>()

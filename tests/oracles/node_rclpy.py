@@ -1,0 +1,244 @@
+"""rclpy + Fast DDS oracle for ste-node (run inside the test's private network namespace).
+
+usage: node_rclpy.py CASE PEER [PEER ARGS...]
+  types     every type both directions, exact values (LaserScan best effort)
+  graph     node name/namespace/topic types, parameter services, /rosout, remapping, SIGTERM zero
+  connect   expect the String to get through (domain test);  noconnect: expect it not to
+Exit 0 on success; an AssertionError names the first difference.
+"""
+import array
+import os
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data
+
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from sensor_msgs.msg import Image, LaserScan
+from std_msgs.msg import String
+from rcl_interfaces.msg import Log, Parameter, ParameterValue, ParameterType
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+
+sys.path.insert(0, os.path.dirname(__file__))
+from node_common import Peer, diff, samples  # noqa: E402
+
+TYPES = {"scan": LaserScan, "image_rgb": Image, "image_depth": Image, "odom": Odometry,
+         "string": String, "twist": Twist, "twist_stamped": TwistStamped, "pose": PoseStamped,
+         "grid": OccupancyGrid}
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def todict(m):
+    if hasattr(m, "get_fields_and_field_types"):
+        return {f: todict(getattr(m, f)) for f in m.get_fields_and_field_types()}
+    if isinstance(m, (bytes, bytearray)):
+        return list(m)
+    if isinstance(m, array.array):
+        return m.tolist()
+    if hasattr(m, "tolist"):
+        return m.tolist()
+    if isinstance(m, (list, tuple)):
+        return [todict(x) for x in m]
+    return m
+
+
+def fill(m, d):
+    for k, v in d.items():
+        cur = getattr(m, k)
+        if hasattr(cur, "get_fields_and_field_types"):
+            fill(cur, v)
+        elif k == "data" and isinstance(m, Image):
+            setattr(m, k, bytes(v))
+        else:
+            setattr(m, k, v)
+    return m
+
+
+def qos(kind):
+    return qos_profile_sensor_data if kind == "scan" else RELIABLE
+
+
+def case_types(node, peer):
+    S = samples()
+    got = {}
+    pubs = {k: node.create_publisher(t, f"/py2rs/{k}", qos(k)) for k, t in TYPES.items()}
+    subs = [node.create_subscription(t, f"/rs2py/{k}", (lambda k: lambda m: got.setdefault(k, m))(k), qos(k))
+            for k, t in TYPES.items()]
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
+    end = time.time() + 20
+    while time.time() < end and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+        spin()
+    msgs = {k: fill(t(), S[k]) for k, t in TYPES.items()}
+    for k in TYPES:  # rclpy -> Rust
+        rx = peer.recv_json(k, spin=spin, resend=lambda k=k: pubs[k].publish(msgs[k]))
+        d = diff(S[k], rx, k)
+        assert d is None, f"rclpy->rust {d}"
+        print(f"ok rclpy->rust {k}", flush=True)
+    import json
+    for k in TYPES:  # Rust -> rclpy
+        end = time.time() + 15
+        last = 0
+        while k not in got and time.time() < end:
+            if time.time() - last > 0.5:
+                peer.send(f"PUB {k} {json.dumps(S[k])}")
+                last = time.time()
+            spin()
+        assert k in got, f"rust->rclpy {k}: nothing received"
+        d = diff(S[k], todict(got[k]), k)
+        assert d is None, f"rust->rclpy {d}"
+        print(f"ok rust->rclpy {k}", flush=True)
+
+
+def call(node, srv_type, name, req, timeout=10):
+    c = node.create_client(srv_type, name)
+    assert c.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+    fut = c.call_async(req)
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
+    assert fut.done(), f"service {name}: no response"
+    return fut.result()
+
+
+def pv(**kw):
+    v = ParameterValue()
+    for k, x in kw.items():
+        setattr(v, k, x)
+    return v
+
+
+def case_graph(node, peer, ns, name):
+    fq = f"{ns}/{name}"
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
+    # graph: name, namespace, topic types (remapped rs2py/string -> /chatter)
+    end = time.time() + 20
+    pubs = []
+    while time.time() < end:
+        spin()
+        if (name, ns) in node.get_node_names_and_namespaces():
+            pubs = dict(node.get_publisher_names_and_types_by_node(name, ns))
+            if "/chatter" in pubs:
+                break
+    assert (name, ns) in node.get_node_names_and_namespaces(), \
+        f"node {fq} not seen: {node.get_node_names_and_namespaces()}"
+    assert pubs.get("/chatter") == ["std_msgs/msg/String"], pubs
+    assert pubs.get(f"{ns}/rs2py/scan") == ["sensor_msgs/msg/LaserScan"], pubs
+    assert pubs.get(f"{ns}/cmd_vel") == ["geometry_msgs/msg/Twist"], pubs
+    subs = dict(node.get_subscriber_names_and_types_by_node(name, ns))
+    assert subs.get(f"{ns}/py2rs/twist") == ["geometry_msgs/msg/Twist"], subs
+    assert subs.get(f"{ns}/py2rs/grid") == ["nav_msgs/msg/OccupancyGrid"], subs
+    print("ok graph", flush=True)
+    # parameter services
+    r = call(node, ListParameters, f"{fq}/list_parameters", ListParameters.Request())
+    for n in ["max_speed", "min_points", "label", "enabled", "frame_id", "use_sim_time"]:
+        assert n in r.result.names, r.result.names
+    r = call(node, GetParameters, f"{fq}/get_parameters", GetParameters.Request(names=["label", "max_speed", "min_points", "nope"]))
+    assert r.values[0].type == ParameterType.PARAMETER_STRING and r.values[0].string_value == "from-cli", r.values[0]
+    assert r.values[1].type == ParameterType.PARAMETER_DOUBLE and r.values[1].double_value == 0.75, r.values[1]
+    assert r.values[2].integer_value == 7, r.values[2]
+    assert r.values[3].type == ParameterType.PARAMETER_NOT_SET, r.values[3]
+    r = call(node, DescribeParameters, f"{fq}/describe_parameters", DescribeParameters.Request(names=["max_speed", "min_points"]))
+    d = r.descriptors[0]
+    assert d.type == ParameterType.PARAMETER_DOUBLE and d.description.startswith("m/s."), d
+    assert d.floating_point_range[0].from_value == 0.0 and d.floating_point_range[0].to_value == 1.5, d
+    assert r.descriptors[1].integer_range[0].to_value == 100, r.descriptors[1]
+    req = SetParameters.Request(parameters=[
+        Parameter(name="max_speed", value=pv(type=ParameterType.PARAMETER_DOUBLE, double_value=0.5)),
+        Parameter(name="max_speed", value=pv(type=ParameterType.PARAMETER_DOUBLE, double_value=5.0)),
+        Parameter(name="max_speed", value=pv(type=ParameterType.PARAMETER_STRING, string_value="fast")),
+        Parameter(name="frame_id", value=pv(type=ParameterType.PARAMETER_STRING, string_value="x")),
+        Parameter(name="bogus", value=pv(type=ParameterType.PARAMETER_BOOL, bool_value=True)),
+    ])
+    r = call(node, SetParameters, f"{fq}/set_parameters", req)
+    ok = [x.successful for x in r.results]
+    assert ok == [True, False, False, False, False], r.results
+    assert "[0, 1.5]" in r.results[1].reason, r.results[1].reason
+    assert "expected double" in r.results[2].reason, r.results[2].reason
+    assert "read-only" in r.results[3].reason, r.results[3].reason
+    assert "not declared" in r.results[4].reason, r.results[4].reason
+    r = call(node, GetParameters, f"{fq}/get_parameters", GetParameters.Request(names=["max_speed"]))
+    assert r.values[0].double_value == 0.5, r.values[0]
+    peer.send("STAT")
+    stat = peer.wait_for("STAT ", spin=spin)
+    assert '"max_speed":0.5' in stat, stat
+    print("ok params", flush=True)
+    # /rosout
+    logs = []
+    rq = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                    history=HistoryPolicy.KEEP_LAST)
+    node.create_subscription(Log, "/rosout", logs.append, rq)
+    end = time.time() + 15
+    last = 0
+    while time.time() < end and not any(l.msg == "marker-from-oracle" for l in logs):
+        if time.time() - last > 1.0:
+            peer.send("LOG marker-from-oracle")
+            last = time.time()
+        spin()
+    hit = [l for l in logs if l.msg == "marker-from-oracle"]
+    assert hit, f"no rosout line; got {[l.msg for l in logs][:10]}"
+    assert hit[0].level == 20 and hit[0].name == fq.strip("/").replace("/", "."), (hit[0].level, hit[0].name)
+    print("ok rosout", flush=True)
+    # SIGTERM: the shutdown hook publishes a zero Twist on cmd_vel before exit
+    zeros = []
+    node.create_subscription(Twist, f"{ns}/cmd_vel", zeros.append, RELIABLE)
+    end = time.time() + 10
+    while time.time() < end and node.count_subscribers(f"{ns}/cmd_vel") < 1:
+        spin()
+    time.sleep(0.5)
+    peer.p.send_signal(signal.SIGTERM)
+    end = time.time() + 10
+    while time.time() < end and not zeros:
+        spin()
+    assert zeros and zeros[-1].linear.x == 0.0 and zeros[-1].angular.z == 0.0, "no zero Twist after SIGTERM"
+    rc = peer.p.wait(10)
+    assert rc == 0, f"peer exit status {rc}"
+    print("ok shutdown", flush=True)
+
+
+def case_connect(node, peer, expect):
+    got = []
+    node.create_subscription(String, "/rs2py/string", got.append, RELIABLE)
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    end = time.time() + (12 if expect else 6)
+    last = 0
+    while time.time() < end and not got:
+        if time.time() - last > 0.5:
+            peer.send('PUB string {"data": "domain-check"}')
+            last = time.time()
+        spin()
+    if expect:
+        assert got and got[0].data == "domain-check", "no message in the same domain"
+        print("ok connect", flush=True)
+    else:
+        assert not got, "message crossed domains"
+        print("ok noconnect", flush=True)
+
+
+def main():
+    case, peer_argv = sys.argv[1], sys.argv[2:]
+    rclpy.init()
+    node = rclpy.create_node("oracle")
+    peer = Peer(peer_argv)
+    try:
+        line = peer.wait_for("READY", timeout=30)
+        fq = line.split()[1]
+        ns, name = fq.rsplit("/", 1)
+        ns = ns or "/"
+        if case == "types":
+            case_types(node, peer)
+        elif case == "graph":
+            case_graph(node, peer, ns, name)
+        elif case in ("connect", "noconnect"):
+            case_connect(node, peer, case == "connect")
+        else:
+            raise SystemExit(f"unknown case {case}")
+    finally:
+        peer.close()
+        node.destroy_node()
+        rclpy.shutdown()
+    print("PASS", flush=True)
+
+
+if __name__ == "__main__":
+    main()
