@@ -1,1 +1,66 @@
-//! rosbag2 bags (placeholder: filled in by the bag work).
+//! rosbag2 bags for ste-vln: read MCAP and sqlite3 (`.db3`) bags, write rosbag2 MCAP, and
+//! decode any message from its `ros2msg` schema.
+//!
+//! Main types:
+//! - [`Bag`]: [`Bag::open`] takes a `.mcap`, `.mcap.zstd` or `.db3` file or a rosbag2
+//!   directory (with `metadata.yaml`, possibly split into several files, or without one).
+//!   [`Bag::info`] gives a [`BagInfo`] (storage, start/end/duration, per-topic [`TopicInfo`]:
+//!   name, type, serialization format, count, offered [`QosProfile`]s, type hash, the
+//!   [`Definition`] text). [`Bag::messages`] iterates [`BagMessage`]s (topic, log time, publish
+//!   time when stored, raw CDR bytes) in log-time order, filtered by a [`Filter`] (topics,
+//!   `[start_ns, end_ns)`). MCAP files with a summary are read through their chunk indexes
+//!   (`mcap::sans_io::IndexedReader`); files without one are scanned record by record.
+//!   [`Bag::decode`] decodes with the schema from the bag (or, for old `.db3` bags without
+//!   definitions, from ste-msgs' known types by name, also names without `/msg/`);
+//!   [`Bag::decode_typed`] decodes into a ste-msgs struct.
+//! - [`BagWriter`]: rosbag2-compatible MCAP (profile `ros2`, `ros2msg` schemas, `cdr`,
+//!   `offered_qos_profiles` + `topic_type_hash` channel metadata, the `rosbag2` metadata record,
+//!   zstd chunks, summary and indexes). [`BagWriter::write`] takes ste-msgs messages,
+//!   [`BagWriter::write_raw`] takes CDR bytes. Same calls, same bytes.
+//! - [`Schema`]: the `ros2msg` parser ([`Schema::parse`]); [`Schema::decode`] is the
+//!   schema-driven CDR decoder producing a [`MessageValue`] tree of [`Value`]s, which
+//!   serializes to JSON with ROS field names (bytes as arrays of numbers; NaN and infinities as
+//!   the strings `"NaN"`, `"Infinity"`, `"-Infinity"`; see [`value`]).
+//! - [`Error`]: the one error enum; every error names the file ([`Place`]), the record (MCAP
+//!   byte offset and opcode) or sqlite row id ([`RecordRef`]) and the cause. No input panics.
+//!
+//! ```no_run
+//! use ste_rosbag::{Bag, Filter};
+//! let bag = Bag::open("bags/office_run")?;
+//! println!("{} messages over {} ns", bag.info().message_count, bag.info().duration_ns);
+//! for msg in bag.messages(&Filter::topics(["/scan"]))? {
+//!     let msg = msg?;
+//!     let value = bag.decode(&msg)?;
+//!     println!("{} {}", msg.log_time_ns, serde_json::to_string(&value).unwrap());
+//! }
+//! # Ok::<(), ste_rosbag::Error>(())
+//! ```
+//!
+//! Design decision: the dynamic decoder is the reference path (it handles types we have no
+//! struct for, such as `nav2_msgs/msg/Costmap`); typed decoding goes through ste-msgs' serde
+//! CDR. Tests compare both against `rosbags` and `mcap-ros2-support`.
+//!
+//! # Does not
+//! - write sqlite3 bags, or split output into several files;
+//! - read zstd file-compressed `.db3.zstd` files (`.mcap.zstd` is read into memory);
+//! - decode `ros2idl` schemas, XCDR2 or parameter-list CDR;
+//! - validate MCAP CRCs of the data section or summary (chunk CRCs are checked when streaming).
+#![deny(missing_docs)]
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
+pub mod cdr;
+pub mod error;
+pub mod info;
+mod mcap_read;
+pub mod reader;
+pub mod schema;
+mod sqlite_read;
+pub mod value;
+pub mod writer;
+
+pub use error::{Error, Place, RecordRef, Result};
+pub use info::{BagInfo, Definition, QosDuration, QosProfile, StorageId, TopicInfo};
+pub use reader::{Bag, BagMessage, Filter, Messages, decode_typed, known_definition};
+pub use schema::{ArrayKind, ElemType, Field, MessageType, Primitive, Schema};
+pub use value::{MessageValue, Value};
+pub use writer::{BagWriter, Compression, TopicSpec, WriteSummary, WriterOptions};

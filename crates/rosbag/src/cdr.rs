@@ -1,0 +1,387 @@
+//! Schema-driven CDR decoder (XCDR1 / plain CDR as ROS 2 writes it, both byte orders).
+//!
+//! The payload starts with the 4-byte encapsulation header (`00 01 00 00` little-endian,
+//! `00 00 00 00` big-endian); alignment is relative to the byte after it. Up to 3 bytes of
+//! trailing padding after the last field are accepted; more is an error, as is a payload that
+//! ends early or a sequence length larger than the bytes that remain (checked before any
+//! allocation).
+
+use crate::error::{Error, Place, Result};
+use crate::schema::{ArrayKind, ElemType, Primitive, Schema};
+use crate::value::{MessageValue, Value};
+
+struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    le: bool,
+}
+
+/// Decoding failure before the field path is known.
+struct Fail {
+    offset: usize,
+    cause: String,
+    path: Vec<String>,
+}
+
+type R<T> = std::result::Result<T, Fail>;
+
+impl<'a> Reader<'a> {
+    fn fail<T>(&self, cause: impl Into<String>) -> R<T> {
+        Err(Fail {
+            offset: self.pos,
+            cause: cause.into(),
+            path: Vec::new(),
+        })
+    }
+    fn remaining(&self) -> usize {
+        self.buf.len().saturating_sub(self.pos)
+    }
+    fn align(&mut self, n: usize) -> R<()> {
+        let rel = self.pos - 4;
+        let pad = (n - rel % n) % n;
+        if pad > self.remaining() {
+            return self.fail(format!(
+                "payload ends inside alignment padding ({} bytes left)",
+                self.remaining()
+            ));
+        }
+        self.pos += pad;
+        Ok(())
+    }
+    fn take(&mut self, n: usize) -> R<&'a [u8]> {
+        if n > self.remaining() {
+            return self.fail(format!(
+                "payload shorter than declared: need {n} bytes, {} left",
+                self.remaining()
+            ));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    fn arr<const N: usize>(&mut self) -> R<[u8; N]> {
+        self.align(N)?;
+        let s = self.take(N)?;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        if !self.le {
+            a.reverse();
+        }
+        Ok(a)
+    }
+    fn u32(&mut self) -> R<u32> {
+        Ok(u32::from_le_bytes(self.arr::<4>()?))
+    }
+    fn prim(&mut self, p: Primitive) -> R<Value> {
+        Ok(match p {
+            Primitive::Bool => {
+                let b = self.take(1)?[0];
+                if b > 1 {
+                    return Err(Fail {
+                        offset: self.pos - 1,
+                        cause: format!("bool byte is {b}, not 0 or 1"),
+                        path: Vec::new(),
+                    });
+                }
+                Value::Bool(b == 1)
+            }
+            Primitive::Byte | Primitive::Char | Primitive::U8 => Value::U8(self.take(1)?[0]),
+            Primitive::I8 => Value::I8(self.take(1)?[0] as i8),
+            Primitive::I16 => Value::I16(i16::from_le_bytes(self.arr()?)),
+            Primitive::U16 => Value::U16(u16::from_le_bytes(self.arr()?)),
+            Primitive::I32 => Value::I32(i32::from_le_bytes(self.arr()?)),
+            Primitive::U32 => Value::U32(u32::from_le_bytes(self.arr()?)),
+            Primitive::I64 => Value::I64(i64::from_le_bytes(self.arr()?)),
+            Primitive::U64 => Value::U64(u64::from_le_bytes(self.arr()?)),
+            Primitive::F32 => Value::F32(f32::from_le_bytes(self.arr()?)),
+            Primitive::F64 => Value::F64(f64::from_le_bytes(self.arr()?)),
+        })
+    }
+    fn string(&mut self, bound: Option<usize>) -> R<String> {
+        let start = self.pos;
+        let n = self.u32()? as usize;
+        if n == 0 {
+            // Some writers emit length 0 for the empty string (no terminator).
+            return Ok(String::new());
+        }
+        let bytes = self.take(n)?;
+        let (body, nul) = bytes.split_at(n - 1);
+        if nul != [0] {
+            return Err(Fail {
+                offset: start,
+                cause: "string not NUL-terminated".into(),
+                path: vec![],
+            });
+        }
+        if let Some(b) = bound
+            && body.len() > b
+        {
+            return Err(Fail {
+                offset: start,
+                cause: format!("string of {} bytes exceeds bound {b}", body.len()),
+                path: vec![],
+            });
+        }
+        match std::str::from_utf8(body) {
+            Ok(s) => Ok(s.to_string()),
+            Err(e) => Err(Fail {
+                offset: start,
+                cause: format!("string is not UTF-8: {e}"),
+                path: vec![],
+            }),
+        }
+    }
+    fn wstring(&mut self, bound: Option<usize>) -> R<String> {
+        let start = self.pos;
+        let n = self.u32()? as usize;
+        if n > self.remaining() / 4 {
+            return self.fail(format!(
+                "wstring of {n} characters longer than the {} bytes left",
+                self.remaining()
+            ));
+        }
+        if let Some(b) = bound
+            && n > b
+        {
+            return self.fail(format!("wstring of {n} characters exceeds bound {b}"));
+        }
+        let mut s = String::with_capacity(n);
+        for _ in 0..n {
+            let c = self.u32()?;
+            match char::from_u32(c) {
+                Some(ch) => s.push(ch),
+                None => {
+                    return Err(Fail {
+                        offset: start,
+                        cause: format!("wstring character {c:#x} invalid"),
+                        path: vec![],
+                    });
+                }
+            }
+        }
+        Ok(s)
+    }
+}
+
+fn with_path<T>(r: R<T>, seg: impl FnOnce() -> String) -> R<T> {
+    r.map_err(|mut f| {
+        f.path.push(seg());
+        f
+    })
+}
+
+fn elem(s: &Schema, rd: &mut Reader<'_>, e: &ElemType) -> R<Value> {
+    match e {
+        ElemType::Primitive(p) => rd.prim(*p),
+        ElemType::String { bound } => rd.string(*bound).map(Value::String),
+        ElemType::WString { bound } => rd.wstring(*bound).map(Value::String),
+        ElemType::Message(i) => message(s, rd, *i).map(Value::Message),
+    }
+}
+
+fn elem_min_size(s: &Schema, e: &ElemType) -> usize {
+    match e {
+        ElemType::Primitive(p) => p.size(),
+        ElemType::String { .. } | ElemType::WString { .. } => 4,
+        ElemType::Message(i) => s.min_size(*i),
+    }
+    .max(1)
+}
+
+fn array(s: &Schema, rd: &mut Reader<'_>, e: &ElemType, n: usize) -> R<Value> {
+    if n.saturating_mul(elem_min_size(s, e)) > rd.remaining() {
+        return rd.fail(format!(
+            "array of {n} elements cannot fit in the {} bytes left",
+            rd.remaining()
+        ));
+    }
+    if let ElemType::Primitive(p) = e {
+        match p {
+            Primitive::U8 | Primitive::Byte | Primitive::Char => {
+                return Ok(Value::Bytes(rd.take(n)?.to_vec()));
+            }
+            _ => {
+                let mut out = Vec::with_capacity(n);
+                for i in 0..n {
+                    out.push(with_path(rd.prim(*p), || format!("[{i}]"))?);
+                }
+                return Ok(Value::Array(out));
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        out.push(with_path(elem(s, rd, e), || format!("[{i}]"))?);
+    }
+    Ok(Value::Array(out))
+}
+
+fn message(s: &Schema, rd: &mut Reader<'_>, idx: usize) -> R<MessageValue> {
+    let ty = &s.types()[idx];
+    if ty.fields.is_empty() {
+        rd.take(1)?; // structure_needs_at_least_one_member
+        return Ok(MessageValue {
+            ty: ty.clone(),
+            fields: Vec::new(),
+        });
+    }
+    let mut fields = Vec::with_capacity(ty.fields.len());
+    for f in &ty.fields {
+        let v = match f.array {
+            ArrayKind::Single => elem(s, rd, &f.elem),
+            ArrayKind::Fixed(n) => array(s, rd, &f.elem, n),
+            ArrayKind::Unbounded | ArrayKind::Bounded(_) => (|| {
+                let n = rd.u32()? as usize;
+                if let ArrayKind::Bounded(b) = f.array
+                    && n > b
+                {
+                    return rd.fail(format!("sequence of {n} elements exceeds bound {b}"));
+                }
+                array(s, rd, &f.elem, n)
+            })(),
+        };
+        fields.push(with_path(v, || f.name.clone())?);
+    }
+    Ok(MessageValue {
+        ty: ty.clone(),
+        fields,
+    })
+}
+
+fn join_path(mut path: Vec<String>) -> String {
+    path.reverse();
+    let mut out = String::new();
+    for seg in path {
+        if !out.is_empty() && !seg.starts_with('[') {
+            out.push('.');
+        }
+        out.push_str(&seg);
+    }
+    if out.is_empty() { "<root>".into() } else { out }
+}
+
+impl Schema {
+    /// Decode a CDR payload (with its 4-byte encapsulation header) of the root type.
+    ///
+    /// Errors are [`Error::Cdr`] without a file; the bag layer adds the place with [`Error::at`].
+    pub fn decode(&self, payload: &[u8]) -> Result<MessageValue> {
+        let err = |offset: usize, field: String, cause: String| Error::Cdr {
+            place: Place::default(),
+            type_name: self.root().name.clone(),
+            offset,
+            field,
+            cause,
+        };
+        if payload.len() < 4 {
+            return Err(err(
+                0,
+                "<header>".into(),
+                format!(
+                    "payload of {} bytes has no 4-byte CDR encapsulation header",
+                    payload.len()
+                ),
+            ));
+        }
+        let le = match (payload[0], payload[1]) {
+            (0, 1) | (0, 3) => true,
+            (0, 0) | (0, 2) => false,
+            (a, b) => {
+                return Err(err(
+                    0,
+                    "<header>".into(),
+                    format!("unsupported CDR encapsulation {a:#04x} {b:#04x} (expected plain CDR)"),
+                ));
+            }
+        };
+        let mut rd = Reader {
+            buf: payload,
+            pos: 4,
+            le,
+        };
+        let v = message(self, &mut rd, self.root_index())
+            .map_err(|f| err(f.offset, join_path(f.path), f.cause))?;
+        let left = rd.remaining();
+        if left > 3 {
+            return Err(err(
+                rd.pos,
+                "<end>".into(),
+                format!("{left} bytes left after the message (at most 3 bytes of padding allowed)"),
+            ));
+        }
+        Ok(v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schema() -> Schema {
+        Schema::parse(
+            "t/msg/T",
+            "int8 a\nfloat64 b\nstring s\nuint8[] bytes\nfloat32[2] f\nInner[] inner\n\
+             ================\nMSG: t/Inner\nint16 x\n",
+        )
+        .unwrap()
+    }
+
+    fn payload() -> Vec<u8> {
+        let mut p = vec![0, 1, 0, 0];
+        p.push(0xff); // a = -1
+        p.extend([0; 7]); // align 8
+        p.extend(2.5f64.to_le_bytes());
+        p.extend(3u32.to_le_bytes());
+        p.extend(b"hi\0");
+        p.push(0); // align 4
+        p.extend(2u32.to_le_bytes());
+        p.extend([7, 8]);
+        p.extend([0, 0]); // align 4
+        p.extend(f32::NAN.to_le_bytes());
+        p.extend(f32::INFINITY.to_le_bytes());
+        p.extend(1u32.to_le_bytes());
+        p.extend(5i16.to_le_bytes());
+        p
+    }
+
+    #[test]
+    fn decodes_and_json() {
+        let s = schema();
+        let mut p = payload();
+        p.extend([0, 0]); // padding
+        let v = s.decode(&p).unwrap();
+        assert_eq!(v.get("a"), Some(&Value::I8(-1)));
+        assert_eq!(v.get("s").and_then(Value::as_str), Some("hi"));
+        let j = serde_json::to_string(&v).unwrap();
+        assert_eq!(
+            j,
+            r#"{"a":-1,"b":2.5,"s":"hi","bytes":[7,8],"f":["NaN","Infinity"],"inner":[{"x":5}]}"#
+        );
+    }
+
+    #[test]
+    fn short_and_long_payloads_fail() {
+        let s = schema();
+        let p = payload();
+        for cut in 0..p.len() {
+            let e = s.decode(&p[..cut]).unwrap_err().to_string();
+            assert!(e.contains("CDR payload of t/msg/T"), "{e}");
+        }
+        let mut long = p.clone();
+        long.extend([0; 4]);
+        let e = s.decode(&long).unwrap_err().to_string();
+        assert!(e.contains("4 bytes left after"), "{e}");
+        // sequence length far beyond the payload
+        let mut huge = p[..28].to_vec();
+        huge.extend(u32::MAX.to_le_bytes());
+        let e = s.decode(&huge).unwrap_err().to_string();
+        assert!(e.contains("field bytes") && e.contains("cannot fit"), "{e}");
+    }
+
+    #[test]
+    fn big_endian() {
+        let s = Schema::parse("t/msg/U", "uint16 a\nuint32 b\n").unwrap();
+        let v = s.decode(&[0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 2]).unwrap();
+        assert_eq!(v.get("a"), Some(&Value::U16(1)));
+        assert_eq!(v.get("b"), Some(&Value::U32(2)));
+    }
+}

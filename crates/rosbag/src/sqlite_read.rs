@@ -1,0 +1,384 @@
+//! rosbag2 sqlite3 (`.db3`) storage files, every schema version rosbag2 has written: with or
+//! without the `schema` / `metadata` / `message_definitions` tables and the
+//! `offered_qos_profiles` / `type_description_hash` columns.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rusqlite::{Connection, OpenFlags};
+
+use crate::error::{Error, Place, RecordRef, Result};
+
+/// A topic row.
+#[derive(Debug, Clone)]
+pub(crate) struct SqlTopic {
+    pub name: String,
+    pub type_name: String,
+    pub serialization_format: String,
+    pub offered_qos_profiles: String,
+    pub type_description_hash: Option<String>,
+}
+
+/// A message row.
+pub(crate) struct SqlMessage {
+    pub topic_id: i64,
+    pub timestamp: u64,
+    pub data: Vec<u8>,
+    pub row: i64,
+}
+
+/// One opened `.db3` file.
+pub(crate) struct SqliteFile {
+    pub path: PathBuf,
+    pub topics: BTreeMap<i64, SqlTopic>,
+    /// topic id -> (count, min, max timestamp).
+    pub stats: BTreeMap<i64, (u64, u64, u64)>,
+    /// type name -> (encoding, text) from `message_definitions`.
+    pub definitions: BTreeMap<String, (String, String)>,
+    pub ros_distro: Option<String>,
+    /// `metadata` table content (rosbag2 metadata YAML), if any.
+    pub metadata_yaml: Option<String>,
+}
+
+fn sql_err(
+    path: &Path,
+    table: &'static str,
+    row: Option<i64>,
+    cause: impl std::fmt::Display,
+) -> Error {
+    Error::Sqlite {
+        place: Place::sqlite(path, table, row),
+        cause: cause.to_string(),
+    }
+}
+
+fn open_conn(path: &Path) -> Result<Connection> {
+    // Read-only and immutable: works on read-only media and never writes -wal/-shm files.
+    let mut uri = String::from("file:");
+    for ch in path.to_string_lossy().chars() {
+        match ch {
+            '?' => uri.push_str("%3f"),
+            '#' => uri.push_str("%23"),
+            '%' => uri.push_str("%25"),
+            c => uri.push(c),
+        }
+    }
+    uri.push_str("?immutable=1");
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
+        | OpenFlags::SQLITE_OPEN_URI
+        | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    let conn = Connection::open_with_flags(&uri, flags)
+        .map_err(|e| sql_err(path, "sqlite_master", None, e))?;
+    Ok(conn)
+}
+
+fn columns(conn: &Connection, path: &Path, table: &'static str) -> Result<Vec<String>> {
+    let mut st = conn
+        .prepare(&format!("PRAGMA table_info({table})"))
+        .map_err(|e| sql_err(path, table, None, e))?;
+    let cols = st
+        .query_map([], |r| r.get::<_, String>(1))
+        .map_err(|e| sql_err(path, table, None, e))?
+        .collect::<rusqlite::Result<Vec<_>>>()
+        .map_err(|e| sql_err(path, table, None, e))?;
+    Ok(cols)
+}
+
+impl SqliteFile {
+    pub(crate) fn open(path: &Path) -> Result<SqliteFile> {
+        let meta = std::fs::metadata(path).map_err(|e| Error::Io {
+            place: Place::file(path),
+            source: e,
+        })?;
+        if meta.len() == 0 {
+            return Err(sql_err(
+                path,
+                "sqlite_master",
+                None,
+                "empty file (not an sqlite3 database)",
+            ));
+        }
+        let conn = open_conn(path)?;
+        let tables: Vec<String> = (|| {
+            let mut st = conn.prepare("SELECT name FROM sqlite_master WHERE type='table'")?;
+            let v = st
+                .query_map([], |r| r.get::<_, String>(0))?
+                .collect::<rusqlite::Result<Vec<_>>>()?;
+            Ok::<_, rusqlite::Error>(v)
+        })()
+        .map_err(|e| sql_err(path, "sqlite_master", None, e))?;
+        for t in ["topics", "messages"] {
+            if !tables.iter().any(|x| x == t) {
+                return Err(sql_err(
+                    path,
+                    "sqlite_master",
+                    None,
+                    format!("no `{t}` table: not a rosbag2 sqlite3 bag"),
+                ));
+            }
+        }
+        let tcols = columns(&conn, path, "topics")?;
+        let has = |c: &str| tcols.iter().any(|x| x == c);
+        for c in ["id", "name", "type", "serialization_format"] {
+            if !has(c) {
+                return Err(sql_err(path, "topics", None, format!("no `{c}` column")));
+            }
+        }
+        let mcols = columns(&conn, path, "messages")?;
+        for c in ["id", "topic_id", "timestamp", "data"] {
+            if !mcols.iter().any(|x| x == c) {
+                return Err(sql_err(path, "messages", None, format!("no `{c}` column")));
+            }
+        }
+        let q = format!(
+            "SELECT id, name, type, serialization_format, {}, {} FROM topics ORDER BY id",
+            if has("offered_qos_profiles") {
+                "offered_qos_profiles"
+            } else {
+                "''"
+            },
+            if has("type_description_hash") {
+                "type_description_hash"
+            } else {
+                "NULL"
+            },
+        );
+        let mut topics = BTreeMap::new();
+        {
+            let mut st = conn
+                .prepare(&q)
+                .map_err(|e| sql_err(path, "topics", None, e))?;
+            let mut rows = st.query([]).map_err(|e| sql_err(path, "topics", None, e))?;
+            while let Some(r) = rows.next().map_err(|e| sql_err(path, "topics", None, e))? {
+                let id: i64 = r.get(0).map_err(|e| sql_err(path, "topics", None, e))?;
+                let e = |e: rusqlite::Error| sql_err(path, "topics", Some(id), e);
+                let t = SqlTopic {
+                    name: r.get(1).map_err(e)?,
+                    type_name: r.get(2).map_err(e)?,
+                    serialization_format: r.get(3).map_err(e)?,
+                    offered_qos_profiles: r
+                        .get::<_, Option<String>>(4)
+                        .map_err(e)?
+                        .unwrap_or_default(),
+                    type_description_hash: r
+                        .get::<_, Option<String>>(5)
+                        .map_err(e)?
+                        .filter(|s| !s.is_empty()),
+                };
+                topics.insert(id, t);
+            }
+        }
+        let mut stats = BTreeMap::new();
+        {
+            let mut st = conn
+                .prepare("SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages GROUP BY topic_id")
+                .map_err(|e| sql_err(path, "messages", None, e))?;
+            let mut rows = st
+                .query([])
+                .map_err(|e| sql_err(path, "messages", None, e))?;
+            while let Some(r) = rows
+                .next()
+                .map_err(|e| sql_err(path, "messages", None, e))?
+            {
+                let e = |e: rusqlite::Error| sql_err(path, "messages", None, e);
+                let tid: i64 = r.get(0).map_err(e)?;
+                let n: i64 = r.get(1).map_err(e)?;
+                let lo: i64 = r.get(2).map_err(e)?;
+                let hi: i64 = r.get(3).map_err(e)?;
+                if !topics.contains_key(&tid) {
+                    let row: Option<i64> = conn
+                        .query_row(
+                            "SELECT MIN(id) FROM messages WHERE topic_id = ?1",
+                            [tid],
+                            |r| r.get(0),
+                        )
+                        .ok();
+                    return Err(sql_err(
+                        path,
+                        "messages",
+                        row,
+                        format!("message on unknown topic id {tid}"),
+                    ));
+                }
+                if lo < 0 {
+                    let row: Option<i64> = conn
+                        .query_row(
+                            "SELECT MIN(id) FROM messages WHERE timestamp < 0",
+                            [],
+                            |r| r.get(0),
+                        )
+                        .ok();
+                    return Err(sql_err(
+                        path,
+                        "messages",
+                        row,
+                        format!("negative timestamp {lo}"),
+                    ));
+                }
+                stats.insert(tid, (n as u64, lo as u64, hi as u64));
+            }
+        }
+        let mut definitions = BTreeMap::new();
+        if tables.iter().any(|t| t == "message_definitions") {
+            let mut st = conn
+                .prepare("SELECT id, topic_type, encoding, encoded_message_definition FROM message_definitions")
+                .map_err(|e| sql_err(path, "message_definitions", None, e))?;
+            let mut rows = st
+                .query([])
+                .map_err(|e| sql_err(path, "message_definitions", None, e))?;
+            while let Some(r) = rows
+                .next()
+                .map_err(|e| sql_err(path, "message_definitions", None, e))?
+            {
+                let id: i64 = r.get(0).unwrap_or(0);
+                let e = |e: rusqlite::Error| sql_err(path, "message_definitions", Some(id), e);
+                let ty: String = r.get(1).map_err(e)?;
+                let enc: String = r.get(2).map_err(e)?;
+                let text: String = r.get(3).map_err(e)?;
+                if !text.is_empty() {
+                    definitions.insert(ty, (enc, text));
+                }
+            }
+        }
+        let ros_distro = if tables.iter().any(|t| t == "schema") {
+            let cols = columns(&conn, path, "schema")?;
+            if cols.iter().any(|c| c == "ros_distro") {
+                conn.query_row("SELECT ros_distro FROM schema LIMIT 1", [], |r| {
+                    r.get::<_, Option<String>>(0)
+                })
+                .ok()
+                .flatten()
+            } else {
+                None
+            }
+        } else {
+            None
+        };
+        let metadata_yaml = if tables.iter().any(|t| t == "metadata") {
+            conn.query_row(
+                "SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1",
+                [],
+                |r| r.get::<_, Option<String>>(0),
+            )
+            .ok()
+            .flatten()
+        } else {
+            None
+        };
+        Ok(SqliteFile {
+            path: path.to_path_buf(),
+            topics,
+            stats,
+            definitions,
+            ros_distro,
+            metadata_yaml,
+        })
+    }
+
+    /// Messages of the given topic ids with `start <= timestamp < end`, ordered by (timestamp, id).
+    /// Rows are read on a helper thread and handed over through a bounded channel.
+    pub(crate) fn messages(
+        &self,
+        topic_ids: &[i64],
+        start: Option<u64>,
+        end: Option<u64>,
+    ) -> Result<Box<dyn Iterator<Item = Result<SqlMessage>> + Send>> {
+        let path = self.path.clone();
+        let conn = open_conn(&path)?;
+        let ids: Vec<String> = topic_ids.iter().map(|i| i.to_string()).collect();
+        let mut q = format!(
+            "SELECT id, topic_id, timestamp, data FROM messages WHERE topic_id IN ({})",
+            ids.join(",")
+        );
+        if let Some(s) = start {
+            q.push_str(&format!(" AND timestamp >= {}", s.min(i64::MAX as u64)));
+        }
+        if let Some(e) = end {
+            q.push_str(&format!(" AND timestamp < {}", e.min(i64::MAX as u64)));
+        }
+        q.push_str(" ORDER BY timestamp, id");
+        // Prepare here so that SQL errors surface synchronously.
+        conn.prepare(&q)
+            .map_err(|e| sql_err(&path, "messages", None, e))?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<SqlMessage>>(256);
+        std::thread::Builder::new()
+            .name("ste-rosbag-db3".into())
+            .spawn(move || {
+                let run = || -> Result<()> {
+                    let mut st = conn
+                        .prepare(&q)
+                        .map_err(|e| sql_err(&path, "messages", None, e))?;
+                    let mut rows = st
+                        .query([])
+                        .map_err(|e| sql_err(&path, "messages", None, e))?;
+                    let mut last_row = None;
+                    loop {
+                        let r = match rows.next() {
+                            Ok(Some(r)) => r,
+                            Ok(None) => return Ok(()),
+                            Err(e) => {
+                                return Err(sql_err(
+                                    &path,
+                                    "messages",
+                                    last_row,
+                                    format!("after this row: {e}"),
+                                ));
+                            }
+                        };
+                        let row: i64 = r
+                            .get(0)
+                            .map_err(|e| sql_err(&path, "messages", last_row, e))?;
+                        last_row = Some(row);
+                        let e = |e: rusqlite::Error| sql_err(&path, "messages", Some(row), e);
+                        let topic_id: i64 = r.get(1).map_err(e)?;
+                        let ts: i64 = r.get(2).map_err(e)?;
+                        let data: Vec<u8> = match r.get_ref(3).map_err(e)? {
+                            rusqlite::types::ValueRef::Blob(b) => b.to_vec(),
+                            rusqlite::types::ValueRef::Text(b) => b.to_vec(),
+                            other => {
+                                return Err(sql_err(
+                                    &path,
+                                    "messages",
+                                    Some(row),
+                                    format!("data is {:?}, not a blob", other.data_type()),
+                                ));
+                            }
+                        };
+                        if ts < 0 {
+                            return Err(sql_err(
+                                &path,
+                                "messages",
+                                Some(row),
+                                format!("negative timestamp {ts}"),
+                            ));
+                        }
+                        let m = SqlMessage {
+                            topic_id,
+                            timestamp: ts as u64,
+                            data,
+                            row,
+                        };
+                        if tx.send(Ok(m)).is_err() {
+                            return Ok(()); // receiver dropped
+                        }
+                    }
+                };
+                if let Err(e) = run() {
+                    let _ = tx.send(Err(e));
+                }
+            })
+            .map_err(|e| Error::Io {
+                place: Place::file(&self.path),
+                source: e,
+            })?;
+        Ok(Box::new(rx.into_iter()))
+    }
+}
+
+/// The record reference of a message row.
+pub(crate) fn row_ref(row: i64) -> RecordRef {
+    RecordRef::Sqlite {
+        table: "messages",
+        row: Some(row),
+    }
+}

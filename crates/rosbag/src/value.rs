@@ -1,0 +1,203 @@
+//! The value tree produced by the dynamic decoder, and its JSON form.
+//!
+//! JSON mapping (used by `bag echo --json`): messages become objects with the ROS field names in
+//! definition order; integers and finite floats become JSON numbers (`float32` printed with its
+//! shortest `f32` representation); `uint8[]`/`byte[]`/`char[]` (fixed or sequence) become arrays
+//! of numbers 0..=255; strings become JSON strings. JSON has no NaN or infinity, so non-finite
+//! floats are written as the strings `"NaN"`, `"Infinity"` and `"-Infinity"`.
+
+use std::sync::Arc;
+
+use serde::ser::{SerializeMap, SerializeSeq};
+
+use crate::schema::MessageType;
+
+/// A decoded value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// `bool`.
+    Bool(bool),
+    /// `int8`.
+    I8(i8),
+    /// `uint8`, `byte`, `char`.
+    U8(u8),
+    /// `int16`.
+    I16(i16),
+    /// `uint16`.
+    U16(u16),
+    /// `int32`.
+    I32(i32),
+    /// `uint32`.
+    U32(u32),
+    /// `int64`.
+    I64(i64),
+    /// `uint64`.
+    U64(u64),
+    /// `float32`.
+    F32(f32),
+    /// `float64`.
+    F64(f64),
+    /// `string` / `wstring`.
+    String(String),
+    /// `uint8`/`byte`/`char` arrays and sequences.
+    Bytes(Vec<u8>),
+    /// Any other array or sequence.
+    Array(Vec<Value>),
+    /// A nested message.
+    Message(MessageValue),
+}
+
+/// A decoded message: its type and the field values in definition order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MessageValue {
+    /// The type (field names, constants).
+    pub ty: Arc<MessageType>,
+    /// One value per field of `ty`, in order.
+    pub fields: Vec<Value>,
+}
+
+impl MessageValue {
+    /// The value of field `name`.
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        self.ty
+            .fields
+            .iter()
+            .position(|f| f.name == name)
+            .and_then(|i| self.fields.get(i))
+    }
+    /// Iterate `(field name, value)`.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &Value)> {
+        self.ty
+            .fields
+            .iter()
+            .map(|f| f.name.as_str())
+            .zip(self.fields.iter())
+    }
+}
+
+impl Value {
+    /// Field `name` of a message value.
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        match self {
+            Value::Message(m) => m.get(name),
+            _ => None,
+        }
+    }
+    /// Follow a dotted path of field names (`header.stamp.sec`).
+    pub fn path(&self, path: &str) -> Option<&Value> {
+        path.split('.').try_fold(self, |v, k| v.get(k))
+    }
+    /// Numeric value as f64 (integers converted, bool as 0/1).
+    pub fn as_f64(&self) -> Option<f64> {
+        Some(match *self {
+            Value::Bool(b) => f64::from(u8::from(b)),
+            Value::I8(v) => v.into(),
+            Value::U8(v) => v.into(),
+            Value::I16(v) => v.into(),
+            Value::U16(v) => v.into(),
+            Value::I32(v) => v.into(),
+            Value::U32(v) => v.into(),
+            Value::I64(v) => v as f64,
+            Value::U64(v) => v as f64,
+            Value::F32(v) => v.into(),
+            Value::F64(v) => v,
+            _ => return None,
+        })
+    }
+    /// Integer value as i128 (None for floats and non-numbers).
+    pub fn as_i128(&self) -> Option<i128> {
+        Some(match *self {
+            Value::Bool(b) => b.into(),
+            Value::I8(v) => v.into(),
+            Value::U8(v) => v.into(),
+            Value::I16(v) => v.into(),
+            Value::U16(v) => v.into(),
+            Value::I32(v) => v.into(),
+            Value::U32(v) => v.into(),
+            Value::I64(v) => v.into(),
+            Value::U64(v) => v.into(),
+            _ => return None,
+        })
+    }
+    /// The string, for string values.
+    pub fn as_str(&self) -> Option<&str> {
+        match self {
+            Value::String(s) => Some(s),
+            _ => None,
+        }
+    }
+    /// The nested message, for message values.
+    pub fn as_message(&self) -> Option<&MessageValue> {
+        match self {
+            Value::Message(m) => Some(m),
+            _ => None,
+        }
+    }
+    /// Convert to a `serde_json::Value` (the mapping of the module doc).
+    pub fn to_json(&self) -> serde_json::Value {
+        // Serialization into serde_json::Value cannot fail for this type.
+        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+fn ser_f64<S: serde::Serializer>(v: f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_nan() {
+        s.serialize_str("NaN")
+    } else if v.is_infinite() {
+        s.serialize_str(if v > 0.0 { "Infinity" } else { "-Infinity" })
+    } else {
+        s.serialize_f64(v)
+    }
+}
+
+fn ser_f32<S: serde::Serializer>(v: f32, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f32(v)
+    } else {
+        ser_f64(v.into(), s)
+    }
+}
+
+impl serde::Serialize for Value {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Value::Bool(v) => s.serialize_bool(*v),
+            Value::I8(v) => s.serialize_i8(*v),
+            Value::U8(v) => s.serialize_u8(*v),
+            Value::I16(v) => s.serialize_i16(*v),
+            Value::U16(v) => s.serialize_u16(*v),
+            Value::I32(v) => s.serialize_i32(*v),
+            Value::U32(v) => s.serialize_u32(*v),
+            Value::I64(v) => s.serialize_i64(*v),
+            Value::U64(v) => s.serialize_u64(*v),
+            Value::F32(v) => ser_f32(*v, s),
+            Value::F64(v) => ser_f64(*v, s),
+            Value::String(v) => s.serialize_str(v),
+            Value::Bytes(b) => {
+                let mut seq = s.serialize_seq(Some(b.len()))?;
+                for x in b {
+                    seq.serialize_element(x)?;
+                }
+                seq.end()
+            }
+            Value::Array(a) => {
+                let mut seq = s.serialize_seq(Some(a.len()))?;
+                for x in a {
+                    seq.serialize_element(x)?;
+                }
+                seq.end()
+            }
+            Value::Message(m) => m.serialize(s),
+        }
+    }
+}
+
+impl serde::Serialize for MessageValue {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(self.fields.len()))?;
+        for (k, v) in self.iter() {
+            map.serialize_entry(k, v)?;
+        }
+        map.end()
+    }
+}
