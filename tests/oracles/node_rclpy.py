@@ -112,22 +112,31 @@ def case_graph(node, peer, ns, name):
     fq = f"{ns}/{name}"
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
     # graph: name, namespace, topic types (remapped rs2py/string -> /chatter)
+    want = {"/chatter": "std_msgs/msg/String", f"{ns}/rs2py/scan": "sensor_msgs/msg/LaserScan",
+            f"{ns}/cmd_vel": "geometry_msgs/msg/Twist", f"{ns}/py2rs/twist": "geometry_msgs/msg/Twist",
+            f"{ns}/py2rs/grid": "nav_msgs/msg/OccupancyGrid", f"{ns}/rs2py/image_rgb": "sensor_msgs/msg/Image"}
     end = time.time() + 20
-    pubs = []
+    topics = {}
     while time.time() < end:
         spin()
-        if (name, ns) in node.get_node_names_and_namespaces():
-            pubs = dict(node.get_publisher_names_and_types_by_node(name, ns))
-            if "/chatter" in pubs:
-                break
+        topics = dict(node.get_topic_names_and_types())
+        if (name, ns) in node.get_node_names_and_namespaces() and all(t in topics for t in want):
+            break
     assert (name, ns) in node.get_node_names_and_namespaces(), \
         f"node {fq} not seen: {node.get_node_names_and_namespaces()}"
+    for t, ty in want.items():
+        assert topics.get(t) == [ty], (t, topics.get(t), topics)
+    assert f"{ns}/rs2py/string" not in topics, "remapped topic still under its old name"
+    end = time.time() + 10
+    while time.time() < end:
+        pubs = dict(node.get_publisher_names_and_types_by_node(name, ns))
+        subs = dict(node.get_subscriber_names_and_types_by_node(name, ns))
+        if "/chatter" in pubs and f"{ns}/py2rs/twist" in subs:
+            break
+        spin()
     assert pubs.get("/chatter") == ["std_msgs/msg/String"], pubs
-    assert pubs.get(f"{ns}/rs2py/scan") == ["sensor_msgs/msg/LaserScan"], pubs
     assert pubs.get(f"{ns}/cmd_vel") == ["geometry_msgs/msg/Twist"], pubs
-    subs = dict(node.get_subscriber_names_and_types_by_node(name, ns))
     assert subs.get(f"{ns}/py2rs/twist") == ["geometry_msgs/msg/Twist"], subs
-    assert subs.get(f"{ns}/py2rs/grid") == ["nav_msgs/msg/OccupancyGrid"], subs
     print("ok graph", flush=True)
     # parameter services
     r = call(node, ListParameters, f"{fq}/list_parameters", ListParameters.Request())
@@ -217,11 +226,11 @@ def case_connect(node, peer, expect):
 
 def main():
     case, peer_argv = sys.argv[1], sys.argv[2:]
-    rclpy.init()
+    rclpy.init(args=["oracle"])  # not sys.argv: the peer's --ros-args must not rename us
     node = rclpy.create_node("oracle")
     peer = Peer(peer_argv)
     try:
-        line = peer.wait_for("READY", timeout=30)
+        line = peer.wait_for("READY", timeout=30, spin=lambda: rclpy.spin_once(node, timeout_sec=0.01))
         fq = line.split()[1]
         ns, name = fq.rsplit("/", 1)
         ns = ns or "/"

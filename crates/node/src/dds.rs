@@ -518,7 +518,9 @@ impl RosNode {
         let rosout = self.rosout.take();
         let (stop_tx, stop_rx) = async_channel::bounded::<()>(1);
         let (log_tx, log_rx) = async_channel::bounded::<Log>(1000);
-        crate::logging::attach(log_tx, self.name.clone(), self.clock());
+        // rcl logger name: the fully qualified name with dots (`robot1.peer2`)
+        let logger = self.fully_qualified_name().trim_start_matches('/').replace('/', ".");
+        crate::logging::attach(log_tx, logger, self.clock());
         let params = self.params.clone();
         let changes = self.param_changes.0.clone();
         let sim = self.sim_time.clone();
