@@ -228,7 +228,10 @@ def main():
     case, peer_argv = sys.argv[1], sys.argv[2:]
     rclpy.init(args=["oracle"])  # not sys.argv: the peer's --ros-args must not rename us
     node = rclpy.create_node("oracle")
-    peer = Peer(peer_argv)
+    env = None
+    if os.environ.get("PEER_ROS_DOMAIN_ID"):
+        env = dict(os.environ, ROS_DOMAIN_ID=os.environ["PEER_ROS_DOMAIN_ID"])
+    peer = Peer(peer_argv, env=env)
     try:
         line = peer.wait_for("READY", timeout=30, spin=lambda: rclpy.spin_once(node, timeout_sec=0.01))
         fq = line.split()[1]

@@ -27,7 +27,9 @@ pub enum ArgsError {
     #[error("--ros-args: unknown argument `{0}`")]
     Unknown(String),
     /// A log level other than debug, info, warn, error, fatal.
-    #[error("--log-level `{0}`: expected debug, info, warn, error or fatal (optionally `name:=level`)")]
+    #[error(
+        "--log-level `{0}`: expected debug, info, warn, error or fatal (optionally `name:=level`)"
+    )]
     LogLevel(String),
 }
 
@@ -157,8 +159,11 @@ impl RosArgs {
                     out.log_level =
                         Some(LogLevel::parse(lvl).ok_or_else(|| ArgsError::LogLevel(v.clone()))?);
                 }
-                "--enable-rosout-logs" | "--disable-rosout-logs" | "--enable-stdout-logs"
-                | "--disable-stdout-logs" | "--enable-external-lib-logs"
+                "--enable-rosout-logs"
+                | "--disable-rosout-logs"
+                | "--enable-stdout-logs"
+                | "--disable-stdout-logs"
+                | "--enable-external-lib-logs"
                 | "--disable-external-lib-logs" => {}
                 _ => return Err(ArgsError::Unknown(a)),
             }
@@ -168,7 +173,8 @@ impl RosArgs {
 
     /// The node name after `__node:=` remapping (rules for other nodes are ignored).
     pub fn node_name(&self, default: &str) -> String {
-        self.special("__node", default).unwrap_or_else(|| default.to_string())
+        self.special("__node", default)
+            .unwrap_or_else(|| default.to_string())
     }
 
     /// The namespace after `__ns:=` remapping, always absolute (`/` when none).
@@ -176,7 +182,11 @@ impl RosArgs {
         let ns = self
             .special("__ns", node_default)
             .unwrap_or_else(|| default.to_string());
-        if ns.starts_with('/') { ns } else { format!("/{ns}") }
+        if ns.starts_with('/') {
+            ns
+        } else {
+            format!("/{ns}")
+        }
     }
 
     fn special(&self, key: &str, node: &str) -> Option<String> {
@@ -252,7 +262,10 @@ mod tests {
         assert_eq!(a.node_name("gate"), "gate2");
         assert_eq!(a.namespace("gate", "/"), "/robot1");
         assert_eq!(a.remap_topic("gate2", "/robot1", "scan"), "/front/scan");
-        assert_eq!(a.remap_topic("gate2", "/robot1", "cmd_vel"), "/robot1/cmd_vel");
+        assert_eq!(
+            a.remap_topic("gate2", "/robot1", "cmd_vel"),
+            "/robot1/cmd_vel"
+        );
         assert_eq!(a.remap_topic("other", "/", "cmd_vel"), "/x");
         assert_eq!(a.params, [("max_speed".into(), "0.5".into())]);
         assert_eq!(a.params_files, [PathBuf::from("p.yaml")]);

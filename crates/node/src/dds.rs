@@ -225,7 +225,8 @@ struct ParamServers {
     get: ros2_client::Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
     types: ros2_client::Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
     set: ros2_client::Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
-    set_atomic: ros2_client::Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    set_atomic:
+        ros2_client::Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
     list: ros2_client::Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
     describe: ros2_client::Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
 }
@@ -402,7 +403,10 @@ impl RosNode {
     }
     /// A snapshot of the parameters.
     pub fn params(&self) -> ParamStore {
-        self.params.lock().map(|p| p.clone()).unwrap_or_else(|e| e.into_inner().clone())
+        self.params
+            .lock()
+            .map(|p| p.clone())
+            .unwrap_or_else(|e| e.into_inner().clone())
     }
     /// Parameters accepted through the set services since the last call (name, new value).
     pub fn param_changes(&self) -> async_channel::Receiver<(String, ParamValue)> {
@@ -437,12 +441,21 @@ impl RosNode {
         }
     }
 
-    fn resolved_qos(&self, topic: &str, preset: QosPreset, dir: Direction) -> Result<Qos, NodeError> {
+    fn resolved_qos(
+        &self,
+        topic: &str,
+        preset: QosPreset,
+        dir: Direction,
+    ) -> Result<Qos, NodeError> {
         let p = self.params.lock().unwrap_or_else(|e| e.into_inner());
         Ok(preset.qos().with_overrides(&p, topic, dir)?)
     }
 
-    fn topic<M: RosMessage>(&self, abs: &str, qos: &Qos) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+    fn topic<M: RosMessage>(
+        &self,
+        abs: &str,
+        qos: &Qos,
+    ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
         let name = Name::parse(abs).map_err(|e| NodeError::Name {
             name: abs.into(),
             cause: format!("{e:?}"),
@@ -453,13 +466,21 @@ impl RosNode {
     }
 
     /// A publisher on `topic` (remapped) with a preset, overridable by `qos_overrides.<topic>.publisher.*`.
-    pub fn publisher<M: RosMessage>(&mut self, topic: &str, preset: QosPreset) -> Result<Publisher<M>, NodeError> {
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        preset: QosPreset,
+    ) -> Result<Publisher<M>, NodeError> {
         let abs = self.resolve(topic);
         let qos = self.resolved_qos(&abs, preset, Direction::Publisher)?;
         self.publisher_qos(&abs, qos)
     }
 
-    fn publisher_qos<M: RosMessage>(&mut self, abs: &str, qos: Qos) -> Result<Publisher<M>, NodeError> {
+    fn publisher_qos<M: RosMessage>(
+        &mut self,
+        abs: &str,
+        qos: Qos,
+    ) -> Result<Publisher<M>, NodeError> {
         let t = self.topic::<M>(abs, &qos)?;
         let inner = self
             .node
@@ -482,7 +503,11 @@ impl RosNode {
         self.subscription_qos(&abs, qos)
     }
 
-    fn subscription_qos<M: RosMessage>(&mut self, abs: &str, qos: Qos) -> Result<Subscription<M>, NodeError> {
+    fn subscription_qos<M: RosMessage>(
+        &mut self,
+        abs: &str,
+        qos: Qos,
+    ) -> Result<Subscription<M>, NodeError> {
         let t = self.topic::<M>(abs, &qos)?;
         let inner = self
             .node
@@ -519,7 +544,10 @@ impl RosNode {
         let (stop_tx, stop_rx) = async_channel::bounded::<()>(1);
         let (log_tx, log_rx) = async_channel::bounded::<Log>(1000);
         // rcl logger name: the fully qualified name with dots (`robot1.peer2`)
-        let logger = self.fully_qualified_name().trim_start_matches('/').replace('/', ".");
+        let logger = self
+            .fully_qualified_name()
+            .trim_start_matches('/')
+            .replace('/', ".");
         crate::logging::attach(log_tx, logger, self.clock());
         let params = self.params.clone();
         let changes = self.param_changes.0.clone();
@@ -773,7 +801,9 @@ impl BgTaskState {
     fn set_one(&self, p: raw::Parameter) -> raw::SetParametersResult {
         let name = p.name.clone();
         let r = match from_client(p.value.into()) {
-            None => Err(format!("parameter `{name}`: cannot unset a declared parameter")),
+            None => Err(format!(
+                "parameter `{name}`: cannot unset a declared parameter"
+            )),
             Some(v) => self.store().set(&name, v.clone()).map(|()| v),
         };
         match r {
@@ -801,7 +831,9 @@ impl BgTaskState {
         for p in ps {
             let name = p.name.clone();
             let r = match from_client(p.value.into()) {
-                None => Err(format!("parameter `{name}`: cannot unset a declared parameter")),
+                None => Err(format!(
+                    "parameter `{name}`: cannot unset a declared parameter"
+                )),
                 Some(v) => trial.set(&name, v.clone()).map(|()| v),
             };
             match r {

@@ -47,8 +47,11 @@ impl<I: Send + 'static> Driver<I> {
     }
 
     /// Feed every well-formed message of `sub` through `map` (None: ignore it).
-    pub fn subscribe<M>(&mut self, sub: Subscription<M>, map: impl Fn(M) -> Option<I> + Send + 'static)
-    where
+    pub fn subscribe<M>(
+        &mut self,
+        sub: Subscription<M>,
+        map: impl Fn(M) -> Option<I> + Send + 'static,
+    ) where
         M: ste_msgs::RosMessage,
     {
         let tx = self.tx.clone();

@@ -47,7 +47,14 @@ pub(crate) fn detach() {
 }
 
 /// Targets never forwarded to `/rosout`.
-const QUIET: &[&str] = &["rustdds", "ros2_client", "iceoryx2", "mio", "polling", "async_io"];
+const QUIET: &[&str] = &[
+    "rustdds",
+    "ros2_client",
+    "iceoryx2",
+    "mio",
+    "polling",
+    "async_io",
+];
 
 /// The filter every binary gets: `RUST_LOG` if set, else `level` (default info), with
 /// `rustdds::network::udp_sender` silenced and the DDS stack at warn.
@@ -57,13 +64,18 @@ pub fn filter(level: Option<LogLevel>) -> EnvFilter {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| level.map_or("info", LogLevel::as_filter).to_string());
     let spec = format!("{base},rustdds=warn,ros2_client=warn,rustdds::network::udp_sender=off");
-    EnvFilter::try_new(&spec).unwrap_or_else(|_| EnvFilter::new("info,rustdds::network::udp_sender=off"))
+    EnvFilter::try_new(&spec)
+        .unwrap_or_else(|_| EnvFilter::new("info,rustdds::network::udp_sender=off"))
 }
 
 /// Install the fmt subscriber and the `/rosout` bridge (call once, from `main`).
 pub fn init_tracing(level: Option<LogLevel>) {
     let _ = tracing_subscriber::registry()
-        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_filter(filter(level)))
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_filter(filter(level)),
+        )
         .with(RosoutLayer.with_filter(filter(level)))
         .try_init();
 }

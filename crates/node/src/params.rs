@@ -343,7 +343,12 @@ impl ParamStore {
     }
 
     /// Apply the text of one ROS 2 parameter file (`path` is for messages).
-    pub fn apply_file_text(&mut self, path: &Path, text: &str, fqn: &str) -> Result<(), ParamError> {
+    pub fn apply_file_text(
+        &mut self,
+        path: &Path,
+        text: &str,
+        fqn: &str,
+    ) -> Result<(), ParamError> {
         let doc: Value = serde_yaml::from_str(text).map_err(|e| ParamError::Yaml {
             path: path.into(),
             line: e.location().map_or(0, |l| l.line()),
@@ -370,7 +375,13 @@ impl ParamStore {
             let params = v
                 .as_mapping()
                 .and_then(|m| m.get("ros__parameters"))
-                .ok_or_else(|| shape(node_key, nline, "expected `ros__parameters:` under the node name"))?;
+                .ok_or_else(|| {
+                    shape(
+                        node_key,
+                        nline,
+                        "expected `ros__parameters:` under the node name",
+                    )
+                })?;
             let Value::Mapping(pm) = params else {
                 if params.is_null() {
                     continue;
@@ -401,12 +412,7 @@ impl ParamStore {
                 origin,
                 node: fqn.into(),
                 key: key.into(),
-                known: self
-                    .decls
-                    .keys()
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: self.decls.keys().cloned().collect::<Vec<_>>().join(", "),
             });
         };
         let invalid = |msg: String| ParamError::Invalid {
@@ -435,7 +441,8 @@ impl ParamStore {
         if decl.read_only {
             return Err(format!("parameter `{key}` is read-only"));
         }
-        decl.check(&v).map_err(|m| format!("parameter `{key}`: {m}"))?;
+        decl.check(&v)
+            .map_err(|m| format!("parameter `{key}`: {m}"))?;
         self.values.insert(key.to_string(), v);
         Ok(())
     }
@@ -532,7 +539,9 @@ pub fn node_matches(key: &str, fqn: &str) -> bool {
         return rest == base || fqn.ends_with(&format!("/{rest}"));
     }
     if let Some(ns) = key.strip_suffix("/*") {
-        return fqn.strip_prefix(ns).is_some_and(|r| r.matches('/').count() == 1);
+        return fqn
+            .strip_prefix(ns)
+            .is_some_and(|r| r.matches('/').count() == 1);
     }
     false
 }
@@ -541,9 +550,16 @@ fn flatten(prefix: &str, m: &serde_yaml::Mapping, out: &mut Vec<(String, Value)>
     for (k, v) in m {
         let k = match k {
             Value::String(s) => s.clone(),
-            other => serde_yaml::to_string(other).unwrap_or_default().trim().to_string(),
+            other => serde_yaml::to_string(other)
+                .unwrap_or_default()
+                .trim()
+                .to_string(),
         };
-        let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+        let name = if prefix.is_empty() {
+            k
+        } else {
+            format!("{prefix}.{k}")
+        };
         match v {
             Value::Mapping(sub) => flatten(&name, sub, out),
             _ => out.push((name, v.clone())),
@@ -605,7 +621,8 @@ mod tests {
         vec![
             ParamDecl::new("max_speed", ParamValue::Double(0.26), "m/s. Speed limit")
                 .range(Range::Double(0.0, 1.5)),
-            ParamDecl::new("min_points", ParamValue::Integer(3), "points").range(Range::Integer(1, 100)),
+            ParamDecl::new("min_points", ParamValue::Integer(3), "points")
+                .range(Range::Integer(1, 100)),
             ParamDecl::new("scan_topic", ParamValue::String("scan".into()), "topic"),
             ParamDecl::new("zone.enabled", ParamValue::Bool(true), "flag"),
         ]
@@ -616,11 +633,15 @@ mod tests {
     #[test]
     fn file_then_cli() {
         let mut s = ParamStore::new(decls()).expect("decls");
-        s.apply_file_text(Path::new("p.yaml"), FILE, "/gate").expect("valid");
+        s.apply_file_text(Path::new("p.yaml"), FILE, "/gate")
+            .expect("valid");
         assert_eq!(s.f64("max_speed"), Some(1.0));
         assert_eq!(s.bool("zone.enabled"), Some(false));
         assert_eq!(s.bool("use_sim_time"), Some(true));
-        assert_eq!(s.get("qos_overrides./scan.subscription.depth"), Some(&ParamValue::Integer(7)));
+        assert_eq!(
+            s.get("qos_overrides./scan.subscription.depth"),
+            Some(&ParamValue::Integer(7))
+        );
         let args = RosArgs::parse(["--ros-args", "-p", "min_points:=9"]).expect("args");
         let s2 = ParamStore::load(decls(), &args, "/gate").expect("load");
         assert_eq!(s2.i64("min_points"), Some(9));
@@ -630,22 +651,42 @@ mod tests {
     fn typo_names_file_line_key() {
         let text = "gate:\n  ros__parameters:\n    max_speed: 0.2\n    min_pionts: 3\n";
         let mut s = ParamStore::new(decls()).expect("decls");
-        let e = s.apply_file_text(Path::new("/x/p.yaml"), text, "/gate").unwrap_err();
+        let e = s
+            .apply_file_text(Path::new("/x/p.yaml"), text, "/gate")
+            .unwrap_err();
         let m = e.to_string();
-        assert!(m.starts_with("/x/p.yaml:4: unknown parameter `min_pionts`"), "{m}");
+        assert!(
+            m.starts_with("/x/p.yaml:4: unknown parameter `min_pionts`"),
+            "{m}"
+        );
     }
 
     #[test]
     fn ill_typed_and_out_of_range() {
         let text = "/**:\n  ros__parameters:\n    scan_topic: 5\n";
         let mut s = ParamStore::new(decls()).expect("decls");
-        let m = s.apply_file_text(Path::new("a.yaml"), text, "/gate").unwrap_err().to_string();
-        assert!(m.contains("a.yaml:3: parameter `scan_topic`: expected string"), "{m}");
-        let text = "gate:\n  ros__parameters:\n    zone:\n      enabled: true\n    max_speed: 9.0\n";
-        let m = s.apply_file_text(Path::new("a.yaml"), text, "/gate").unwrap_err().to_string();
-        assert!(m.contains("a.yaml:5: parameter `max_speed`: expected a value in [0, 1.5], got 9"), "{m}");
+        let m = s
+            .apply_file_text(Path::new("a.yaml"), text, "/gate")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("a.yaml:3: parameter `scan_topic`: expected string"),
+            "{m}"
+        );
+        let text =
+            "gate:\n  ros__parameters:\n    zone:\n      enabled: true\n    max_speed: 9.0\n";
+        let m = s
+            .apply_file_text(Path::new("a.yaml"), text, "/gate")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("a.yaml:5: parameter `max_speed`: expected a value in [0, 1.5], got 9"),
+            "{m}"
+        );
         let args = RosArgs::parse(["--ros-args", "-p", "min_points:=0"]).expect("args");
-        let m = ParamStore::load(decls(), &args, "/gate").unwrap_err().to_string();
+        let m = ParamStore::load(decls(), &args, "/gate")
+            .unwrap_err()
+            .to_string();
         assert!(m.contains("command line -p: parameter `min_points`"), "{m}");
     }
 
@@ -653,9 +694,21 @@ mod tests {
     fn runtime_set_reasons() {
         let mut s = ParamStore::new(decls()).expect("decls");
         assert!(s.set("max_speed", ParamValue::Double(0.5)).is_ok());
-        assert!(s.set("max_speed", ParamValue::Double(5.0)).unwrap_err().contains("[0, 1.5]"));
-        assert!(s.set("max_speed", ParamValue::String("x".into())).unwrap_err().contains("expected double"));
-        assert!(s.set("nope", ParamValue::Bool(true)).unwrap_err().contains("not declared"));
+        assert!(
+            s.set("max_speed", ParamValue::Double(5.0))
+                .unwrap_err()
+                .contains("[0, 1.5]")
+        );
+        assert!(
+            s.set("max_speed", ParamValue::String("x".into()))
+                .unwrap_err()
+                .contains("expected double")
+        );
+        assert!(
+            s.set("nope", ParamValue::Bool(true))
+                .unwrap_err()
+                .contains("not declared")
+        );
     }
 
     #[test]

@@ -75,7 +75,12 @@ pub struct QosError {
 
 impl Qos {
     /// Apply `qos_overrides.<topic>.<publisher|subscription>.*` from the parameters.
-    pub fn with_overrides(mut self, params: &ParamStore, topic: &str, dir: Direction) -> Result<Self, QosError> {
+    pub fn with_overrides(
+        mut self,
+        params: &ParamStore,
+        topic: &str,
+        dir: Direction,
+    ) -> Result<Self, QosError> {
         let d = match dir {
             Direction::Publisher => "publisher",
             Direction::Subscription => "subscription",
@@ -105,10 +110,17 @@ impl Qos {
                     _ => return Err(err("expected keep_last or keep_all")),
                 },
                 ("depth", Some(ParamValue::Integer(n))) => {
-                    let n = i32::try_from(n).ok().filter(|n| *n >= 1).ok_or_else(|| err("expected an integer >= 1"))?;
+                    let n = i32::try_from(n)
+                        .ok()
+                        .filter(|n| *n >= 1)
+                        .ok_or_else(|| err("expected an integer >= 1"))?;
                     self.depth = Some(n);
                 }
-                _ => return Err(err("expected reliability, durability, history (strings) or depth (integer)")),
+                _ => {
+                    return Err(err(
+                        "expected reliability, durability, history (strings) or depth (integer)",
+                    ));
+                }
             }
         }
         Ok(self)
@@ -148,8 +160,22 @@ mod tests {
 
     #[test]
     fn presets() {
-        assert_eq!(QosPreset::SensorData.qos(), Qos { reliable: false, transient_local: false, depth: Some(5) });
-        assert_eq!(QosPreset::Commands.qos(), Qos { reliable: true, transient_local: false, depth: Some(10) });
+        assert_eq!(
+            QosPreset::SensorData.qos(),
+            Qos {
+                reliable: false,
+                transient_local: false,
+                depth: Some(5)
+            }
+        );
+        assert_eq!(
+            QosPreset::Commands.qos(),
+            Qos {
+                reliable: true,
+                transient_local: false,
+                depth: Some(10)
+            }
+        );
         assert!(QosPreset::Latched.qos().transient_local);
     }
 
@@ -166,10 +192,28 @@ mod tests {
         ])
         .expect("args");
         let p = ParamStore::load(vec![], &args, "/n").expect("load");
-        let q = QosPreset::SensorData.qos().with_overrides(&p, "/scan", Direction::Subscription).expect("ok");
-        assert_eq!(q, Qos { reliable: true, transient_local: false, depth: Some(1) });
-        let q = QosPreset::SensorData.qos().with_overrides(&p, "/scan", Direction::Publisher).expect("ok");
+        let q = QosPreset::SensorData
+            .qos()
+            .with_overrides(&p, "/scan", Direction::Subscription)
+            .expect("ok");
+        assert_eq!(
+            q,
+            Qos {
+                reliable: true,
+                transient_local: false,
+                depth: Some(1)
+            }
+        );
+        let q = QosPreset::SensorData
+            .qos()
+            .with_overrides(&p, "/scan", Direction::Publisher)
+            .expect("ok");
         assert_eq!(q, QosPreset::SensorData.qos());
-        assert!(QosPreset::Latched.qos().with_overrides(&p, "/map", Direction::Publisher).is_err());
+        assert!(
+            QosPreset::Latched
+                .qos()
+                .with_overrides(&p, "/map", Direction::Publisher)
+                .is_err()
+        );
     }
 }

@@ -83,7 +83,9 @@ fn open<T: ZeroCopySend + Debug + Copy + 'static>(
         .name(&node_name(service, role)?)
         .create::<ipc::Service>()
         .map_err(|e| setup(service, "create node")(&e))?;
-    let name: ServiceName = service.try_into().map_err(|e| setup(service, "name service")(&e))?;
+    let name: ServiceName = service
+        .try_into()
+        .map_err(|e| setup(service, "name service")(&e))?;
     let svc = node
         .service_builder(&name)
         .publish_subscribe::<T>()
@@ -201,12 +203,18 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
         let _ = self.svc.nodes(|st| {
             match st {
                 NodeState::Dead(d) => {
-                    let is_sender = d.details().as_ref().is_some_and(|x| x.name().as_str() == sender_name);
+                    let is_sender = d
+                        .details()
+                        .as_ref()
+                        .is_some_and(|x| x.name().as_str() == sender_name);
                     dead_sender |= is_sender;
                     let _ = d.blocking_remove_stale_resources(Duration::from_millis(100));
                 }
                 NodeState::Alive(a) => {
-                    alive_sender |= a.details().as_ref().is_some_and(|x| x.name().as_str() == sender_name);
+                    alive_sender |= a
+                        .details()
+                        .as_ref()
+                        .is_some_and(|x| x.name().as_str() == sender_name);
                 }
                 _ => {}
             }
@@ -234,7 +242,9 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
             let since = self.last_rx.or(self.first_seen).unwrap_or(now);
             let age = now.saturating_sub(since);
             if out.is_empty() && age >= self.silence {
-                Liveness::Silent { for_s: age.as_secs_f64() }
+                Liveness::Silent {
+                    for_s: age.as_secs_f64(),
+                }
             } else {
                 Liveness::Alive
             }

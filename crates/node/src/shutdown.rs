@@ -37,15 +37,17 @@ impl Shutdown {
         let me = Self::new();
         let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
         let m = me.clone();
-        std::thread::Builder::new().name("ste-node-signals".into()).spawn(move || {
-            for sig in signals.forever() {
-                if m.requested() {
-                    std::process::exit(128 + sig);
+        std::thread::Builder::new()
+            .name("ste-node-signals".into())
+            .spawn(move || {
+                for sig in signals.forever() {
+                    if m.requested() {
+                        std::process::exit(128 + sig);
+                    }
+                    tracing::info!(signal = sig, "shutdown requested");
+                    m.request();
                 }
-                tracing::info!(signal = sig, "shutdown requested");
-                m.request();
-            }
-        })?;
+            })?;
         Ok(me)
     }
 

@@ -102,24 +102,38 @@ impl Core for EchoCore {
 
 fn decls() -> Vec<ParamDecl> {
     vec![
-        ParamDecl::new("max_speed", ParamValue::Double(0.26), "m/s. Largest commanded speed")
-            .range(Range::Double(0.0, 1.5)),
-        ParamDecl::new("min_points", ParamValue::Integer(3), "Points inside a zone before it triggers")
-            .range(Range::Integer(1, 100)),
+        ParamDecl::new(
+            "max_speed",
+            ParamValue::Double(0.26),
+            "m/s. Largest commanded speed",
+        )
+        .range(Range::Double(0.0, 1.5)),
+        ParamDecl::new(
+            "min_points",
+            ParamValue::Integer(3),
+            "Points inside a zone before it triggers",
+        )
+        .range(Range::Integer(1, 100)),
         ParamDecl::new("label", ParamValue::String("peer".into()), "Free text"),
-        ParamDecl::new("enabled", ParamValue::Bool(true), "Whether the peer is enabled"),
+        ParamDecl::new(
+            "enabled",
+            ParamValue::Bool(true),
+            "Whether the peer is enabled",
+        ),
         ParamDecl::new("frame_id", ParamValue::String("base_link".into()), "Frame").read_only(),
     ]
 }
 
 fn params_json(node: &RosNode) -> String {
     let p = node.params();
-    serde_json::to_string(&serde_json::to_value(p.to_yaml()).unwrap_or_default()).unwrap_or_default()
+    serde_json::to_string(&serde_json::to_value(p.to_yaml()).unwrap_or_default())
+        .unwrap_or_default()
 }
 
 fn interop(args: RosArgs) -> Result<()> {
     let shutdown = Shutdown::install().context("installing signal handlers")?;
-    let mut node = RosNode::new("ste_peer", "/", decls(), args).context("starting node ste_peer")?;
+    let mut node =
+        RosNode::new("ste_peer", "/", decls(), args).context("starting node ste_peer")?;
     let mut driver: Driver<In> = Driver::new();
     macro_rules! subs {
         ($(($k:ident, $t:ty, $q:ident)),*) => {$(
@@ -237,13 +251,18 @@ fn main() -> Result<()> {
         Some("shm-send") => {
             let svc = prog.get(1).context("service name")?;
             let n = prog.get(2).map_or(Ok(10), |s| s.parse()).context("count")?;
-            let p = prog.get(3).map_or(Ok(20), |s| s.parse()).context("period")?;
+            let p = prog
+                .get(3)
+                .map_or(Ok(20), |s| s.parse())
+                .context("period")?;
             shm_send(svc, n, p)
         }
         Some("bench-echo") => bench::echo(args),
         Some("bench-ping") => bench::ping(args),
         Some("bench-flood") => bench::flood(args),
-        other => bail!("usage: ste_node_peer interop|shm-send|bench-echo|bench-ping|bench-flood (got {other:?})"),
+        other => bail!(
+            "usage: ste_node_peer interop|shm-send|bench-echo|bench-ping|bench-flood (got {other:?})"
+        ),
     };
     if let Err(e) = &r {
         eprintln!("error: {e:#}");
