@@ -1,3 +1,6 @@
 //! Integration tests of ste-vln: one binary, one module per area.
 
 mod support;
+mod gate_faults;
+mod gate_nav2;
+mod gate_safety;

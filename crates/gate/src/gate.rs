@@ -565,19 +565,15 @@ impl CollisionGate {
                 self.scan_fault = Some((
                     GateReason::ScanGeometryChanged,
                     format!(
-                        "scan changed from {} beams [{}, {}] step {} range [{}, {}] to {} beams [{}, {}] step {} range [{}, {}]",
+                        "scan changed from {} beams [{}, {}] step {} to {} beams [{}, {}] step {}",
                         r.beams,
                         r.angle_min,
                         r.angle_max,
                         r.angle_increment,
-                        r.range_min,
-                        r.range_max,
                         geometry.beams,
                         geometry.angle_min,
                         geometry.angle_max,
-                        geometry.angle_increment,
-                        geometry.range_min,
-                        geometry.range_max
+                        geometry.angle_increment
                     ),
                 ));
                 return;

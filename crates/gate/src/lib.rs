@@ -54,6 +54,6 @@ pub use gate::{
 };
 pub use geom::{Polygon, Pose2, Shape, Vec2};
 pub use grid::{GridConfig, LocalGrid, ScanStats};
-pub use params::{GateParams, ParamError, ZoneAction, ZoneParams, ZoneType};
+pub use params::{GateParams, ParamError, PointsParam, ZoneAction, ZoneParams, ZoneType};
 pub use scan::{Scan, ScanError, ScanGeometry};
 pub use time::Time;

@@ -82,7 +82,8 @@ pub enum ScanError {
     },
 }
 
-/// The fields of a scan that must not change while the gate runs.
+/// The fields of a scan that must not change while the gate runs (frame and beam angles; the range
+/// limits may change from scan to scan, as Nav2's own tests do, and are applied per scan).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScanGeometry {
     /// Frame.
@@ -95,10 +96,6 @@ pub struct ScanGeometry {
     pub angle_max: f32,
     /// angle_increment.
     pub angle_increment: f32,
-    /// range_min.
-    pub range_min: f32,
-    /// range_max.
-    pub range_max: f32,
 }
 
 impl Scan {
@@ -155,8 +152,6 @@ impl Scan {
             angle_min: self.angle_min,
             angle_max: self.angle_max,
             angle_increment: self.angle_increment,
-            range_min: self.range_min,
-            range_max: self.range_max,
         }
     }
 
