@@ -9,6 +9,7 @@ integers; rosbags returns `byte` as int8, `uint8[]` as uint8). Non-finite floats
 "NaN", "Infinity", "-Infinity", which is also what `bag echo --json` writes (JSON has no such numbers).
 Types are taken from the bag's own definitions, or else from rosbags' ROS 2 Humble type store.
 """
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -16,6 +17,9 @@ from pathlib import Path
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+
+
+FIELDS: dict = {}
 
 
 def to_jsonable(value):
@@ -36,9 +40,12 @@ def to_jsonable(value):
         return value
     if isinstance(value, (bytes, bytearray)):
         return list(value)
-    fields = getattr(value, "__dataclass_fields__", None)
-    if fields is not None:
-        return {name: to_jsonable(getattr(value, name)) for name in fields if name != "__msgtype__"}
+    if dataclasses.is_dataclass(value):
+        # The type's fields from the type store (rosbags' dataclasses also carry the constants);
+        # an empty message has no fields, as in rclpy (rosbags adds the C++ placeholder
+        # `structure_needs_at_least_one_member`).
+        names = [name for name, _ in FIELDS[value.__msgtype__][1]]
+        return {n: to_jsonable(getattr(value, n)) for n in names if n != "structure_needs_at_least_one_member"}
     raise TypeError(f"cannot convert {type(value).__name__}")
 
 
@@ -53,6 +60,7 @@ def main() -> int:
         if not conns:
             print(f"{bag}: no topic {topic}", file=sys.stderr)
             return 1
+        FIELDS.update(reader.typestore.fielddefs)
         n = 0
         for conn, stamp, raw in reader.messages(connections=conns):
             if limit is not None and n >= limit:

@@ -6,8 +6,8 @@ Usage: bag_tool_info.py BAG [BAG ...]   (BAG: a .mcap or .db3 file, or a rosbag2
 Prints one JSON object per line and bag:
   {"path", "message_count", "start_ns", "end_ns", "duration_ns",
    "topics": [{"name", "type", "count", "serialization_format"}]}
-Counts and times come from iterating every message with `rosbags.rosbag2.Reader` (no schema parsing,
-so bags with service-event schemas work too): start_ns/end_ns are the smallest and largest log times,
+Counts and times come from iterating every message with `rosbags.highlevel.AnyReader`, or, for bags
+whose schemas it cannot parse (service events), with `rosbags.rosbag2.Reader` (no schema parsing): start_ns/end_ns are the smallest and largest log times,
 duration_ns = end_ns - start_ns (what `ros2 bag info` shows; rosbags' own `duration` is one more).
 Topics that have a connection but no message are listed with count 0. Errors go to stderr, exit 1.
 """
@@ -15,11 +15,25 @@ import json
 import sys
 from pathlib import Path
 
+from rosbags.highlevel import AnyReader
+from rosbags.highlevel.anyreader import AnyReaderError
 from rosbags.rosbag2 import Reader
 
 
+def open_reader(path: Path):
+    try:
+        reader = AnyReader([path])
+        reader.open()
+        return reader
+    except AnyReaderError:
+        reader = Reader(path)
+        reader.open()
+        return reader
+
+
 def info(path: Path) -> dict:
-    with Reader(path) as reader:
+    reader = open_reader(path)
+    try:
         counts: dict[str, int] = {}
         types: dict[str, str] = {}
         fmts: dict[str, str] = {}
@@ -38,7 +52,7 @@ def info(path: Path) -> dict:
             {"name": name, "type": types[name], "count": counts[name], "serialization_format": fmts[name]}
             for name in sorted(counts)
         ]
-        return {
+        result = {
             "path": str(path),
             "message_count": total,
             "start_ns": start if start is not None else 0,
@@ -46,6 +60,9 @@ def info(path: Path) -> dict:
             "duration_ns": (end - start) if start is not None else 0,
             "topics": topics,
         }
+    finally:
+        reader.close()
+    return result
 
 
 def main() -> int:
