@@ -1278,3 +1278,18 @@ pub fn view_to_f32(view: &TensorView<'_>) -> Option<Vec<f32>> {
         _ => None,
     }
 }
+
+/// Recomputes the checksum of a safetensors file and rewrites its `__metadata__.checksum`
+/// (tensors unchanged). For tools that edit a KG's tensors, and for fuzzing the validation
+/// behind the checksum. Errors only when the container itself cannot be parsed.
+pub fn reseal(bytes: &[u8]) -> Result<Vec<u8>> {
+    let st = safetensors::SafeTensors::deserialize(bytes)
+        .map_err(|e| KgError::Container(format!("{e:?}")))?;
+    let (_, md) = safetensors::SafeTensors::read_metadata(bytes)
+        .map_err(|e| KgError::Container(format!("{e:?}")))?;
+    let mut meta = md.metadata().clone().unwrap_or_default();
+    let tensors = st.tensors();
+    let sum = checksum(tensors.iter().map(|(k, v)| (k.as_str(), v.data())));
+    meta.insert("checksum".into(), sum);
+    safetensors::serialize(tensors, Some(meta)).map_err(|e| KgError::Container(e.to_string()))
+}

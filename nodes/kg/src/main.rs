@@ -1,2 +1,527 @@
-//! kg (placeholder).
-fn main() {}
+//! `kg`: build, inspect, verify, query and benchmark YE-KG files (see `ste-kg`).
+//!
+//! `kg query "find the sink"` runs on the bundled demo KG (`data/demo_kg/demo.kg`) unless
+//! `--kg FILE` (or env `STE_KG`) names another; it encodes the instruction with
+//! all-MiniLM-L6-v2 (`ste-infer`, model fetched by `scripts/fetch_models.sh`).
+
+mod bench;
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use ste_kg::build::{self, Array2};
+use ste_kg::{CoarseParams, FeatureDtype, Kg, Mix, Search, WriteOptions, synth};
+
+#[derive(Parser)]
+#[command(name = "kg", version, about = "YE-KG event knowledge graph tool")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Build a KG from event records + features, or a synthetic one with --synthetic.
+    Build(BuildArgs),
+    /// Generate the synthetic full-scale KG (same as `build --synthetic`).
+    Synth(SynthArgs),
+    /// Counts, label mix, degree statistics, clip-length histogram.
+    Info(InfoArgs),
+    /// Validate a KG file (checksum, shapes, ids, edges, features); exit non-zero on error.
+    Verify(KgArg),
+    /// Coarse retrieval for an instruction: seeds, subgraph, augmented instruction.
+    Query(QueryArgs),
+    /// Benchmark loading and retrieval (release build, pin to one core with taskset).
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Args, Clone)]
+struct KgArg {
+    /// KG file (default: env STE_KG, else the bundled demo KG).
+    #[arg(long)]
+    kg: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// Output file.
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Nodes.
+    #[arg(long, default_value_t = 86_400)]
+    nodes: usize,
+    /// Videos (edges = nodes - videos).
+    #[arg(long, default_value_t = 3_000)]
+    videos: usize,
+    /// Text-embedding dimension.
+    #[arg(long, default_value_t = 384)]
+    text_dim: usize,
+    /// Video-feature dimension.
+    #[arg(long, default_value_t = 768)]
+    video_dim: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 20_260_101)]
+    seed: u64,
+    /// IVF lists to build (0 = none).
+    #[arg(long, default_value_t = 256)]
+    ivf_lists: usize,
+    /// Store features as f32 instead of f16.
+    #[arg(long)]
+    f32: bool,
+}
+
+#[derive(Args)]
+struct BuildArgs {
+    /// Generate the synthetic full-scale KG instead (see `kg synth --help` for its options).
+    #[arg(long)]
+    synthetic: bool,
+    /// Event records (JSONL).
+    #[arg(long, required_unless_present = "synthetic")]
+    records: Option<PathBuf>,
+    /// Output file.
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Text embeddings `.npy` [N, D] (default: encode descriptions with the text encoder).
+    #[arg(long)]
+    text_npy: Option<PathBuf>,
+    /// Video features `.npy` [N, Dv].
+    #[arg(long)]
+    video_npy: Option<PathBuf>,
+    /// A safetensors file with tensors `text` and/or `video` ([N, D]).
+    #[arg(long)]
+    features: Option<PathBuf>,
+    /// No real video features: generate seeded synthetic ones with room structure (marked
+    /// synthetic in the metadata).
+    #[arg(long)]
+    synthetic_video_seed: Option<u64>,
+    /// Dimension of synthetic video features.
+    #[arg(long, default_value_t = 768)]
+    synthetic_video_dim: usize,
+    /// Text encoder model directory (default: ste-infer's cache dir).
+    #[arg(long)]
+    encoder_dir: Option<PathBuf>,
+    /// IVF lists to build (0 = none).
+    #[arg(long, default_value_t = 0)]
+    ivf_lists: usize,
+    /// Store features as f32 instead of f16.
+    #[arg(long)]
+    f32: bool,
+    /// Nodes (with --synthetic).
+    #[arg(long, default_value_t = 86_400)]
+    nodes: usize,
+    /// Videos (with --synthetic).
+    #[arg(long, default_value_t = 3_000)]
+    videos: usize,
+    /// Seed (with --synthetic).
+    #[arg(long, default_value_t = 20_260_101)]
+    seed: u64,
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    #[command(flatten)]
+    kg: KgArg,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct QueryArgs {
+    /// The instruction (at most 1000 characters are used; longer ones are cut at a word boundary).
+    instruction: String,
+    #[command(flatten)]
+    kg: KgArg,
+    /// Print JSON: {"seeds": [...], "subgraph": [ids], "augmented": "..."}.
+    #[arg(long)]
+    json: bool,
+    /// Seeds (top-K).
+    #[arg(long, short, default_value_t = 5)]
+    k: usize,
+    /// BFS depth bound.
+    #[arg(long, default_value_t = 8)]
+    depth: usize,
+    /// Subgraph size bound.
+    #[arg(long, default_value_t = 64)]
+    max_nodes: usize,
+    /// Events in the augmented instruction.
+    #[arg(long, default_value_t = 2)]
+    events: usize,
+    /// Scenes in the augmented instruction.
+    #[arg(long, default_value_t = 1)]
+    scenes: usize,
+    /// Use the IVF index with this many probes (default: exact search).
+    #[arg(long)]
+    nprobe: Option<usize>,
+    /// Text encoder model directory.
+    #[arg(long)]
+    encoder_dir: Option<PathBuf>,
+}
+
+/// Default KG: env `STE_KG`, else the demo KG of this source tree, else `data/demo_kg/demo.kg`.
+fn kg_path(arg: &KgArg) -> PathBuf {
+    if let Some(p) = &arg.kg {
+        return p.clone();
+    }
+    if let Some(p) = std::env::var_os("STE_KG") {
+        return PathBuf::from(p);
+    }
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/demo_kg/demo.kg");
+    if src.exists() {
+        return src;
+    }
+    PathBuf::from("data/demo_kg/demo.kg")
+}
+
+fn open(arg: &KgArg) -> Result<Kg> {
+    let p = kg_path(arg);
+    Kg::open(&p).with_context(|| format!("loading KG {}", p.display()))
+}
+
+fn encoder(dir: &Option<PathBuf>) -> Result<ste_infer::TextEncoder> {
+    let d = dir
+        .clone()
+        .unwrap_or_else(ste_infer::TextEncoder::default_dir);
+    ste_infer::TextEncoder::load(&d).with_context(|| {
+        format!(
+            "loading the text encoder from {} (run scripts/fetch_models.sh)",
+            d.display()
+        )
+    })
+}
+
+fn progress(len: u64, msg: &'static str) -> indicatif::ProgressBar {
+    let pb = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(len)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} ({eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(msg);
+    pb
+}
+
+fn write(out: &Path, data: &ste_kg::KgData, f32: bool, ivf_lists: usize) -> Result<()> {
+    let opts = WriteOptions {
+        dtype: if f32 {
+            FeatureDtype::F32
+        } else {
+            FeatureDtype::F16
+        },
+        ivf_lists: (ivf_lists > 0).then_some(ivf_lists),
+        ivf_seed: 1,
+    };
+    if ivf_lists > 0 {
+        eprintln!(
+            "building IVF index ({ivf_lists} lists) and writing {}",
+            out.display()
+        );
+    }
+    ste_kg::write_kg(out, data, &opts).with_context(|| format!("writing {}", out.display()))?;
+    let kg = Kg::open(out).with_context(|| format!("re-reading {}", out.display()))?;
+    eprintln!(
+        "wrote {}: {} nodes, {} edges, {:.1} MB",
+        out.display(),
+        kg.num_nodes(),
+        kg.num_edges(),
+        kg.file_len() as f64 / 1e6
+    );
+    Ok(())
+}
+
+fn synth(a: &SynthArgs) -> Result<()> {
+    let p = synth::SynthParams {
+        nodes: a.nodes,
+        videos: a.videos,
+        text_dim: a.text_dim,
+        video_dim: a.video_dim,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let pb = progress(a.nodes as u64, "generating");
+    let data = synth::generate(&p, &mut |d, _| pb.set_position(d as u64))?;
+    pb.finish_and_clear();
+    write(&a.out, &data, a.f32, a.ivf_lists)
+}
+
+fn build_cmd(a: &BuildArgs) -> Result<()> {
+    if a.synthetic {
+        return synth(&SynthArgs {
+            out: a.out.clone(),
+            nodes: a.nodes,
+            videos: a.videos,
+            text_dim: 384,
+            video_dim: 768,
+            seed: a.seed,
+            ivf_lists: if a.ivf_lists > 0 { a.ivf_lists } else { 256 },
+            f32: a.f32,
+        });
+    }
+    let Some(rec) = &a.records else {
+        bail!("--records is required")
+    };
+    let nodes = build::read_records(rec)?;
+    if nodes.is_empty() {
+        bail!("{}: no records", rec.display());
+    }
+    let mut meta = BTreeMap::new();
+    meta.insert("synthetic".to_string(), "false".to_string());
+    meta.insert(
+        "records".to_string(),
+        rec.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+    );
+    let from_st = |name: &str| -> Result<Option<Array2>> {
+        match &a.features {
+            Some(f) => {
+                let st = build::read_safetensors_array(f, name);
+                match st {
+                    Ok(x) => Ok(Some(x)),
+                    Err(ste_kg::KgError::Features { reason, .. })
+                        if reason.starts_with("no tensor") =>
+                    {
+                        Ok(None)
+                    }
+                    Err(e) => Err(e.into()),
+                }
+            }
+            None => Ok(None),
+        }
+    };
+    let text = match (&a.text_npy, from_st("text")?) {
+        (Some(p), _) => {
+            meta.insert(
+                "text_encoder".into(),
+                format!("precomputed ({})", p.display()),
+            );
+            build::read_npy(p)?
+        }
+        (None, Some(x)) => {
+            meta.insert("text_encoder".into(), "precomputed (features file)".into());
+            x
+        }
+        (None, None) => {
+            let enc = encoder(&a.encoder_dir)?;
+            let pb = progress(nodes.len() as u64, "encoding");
+            let mut data = Vec::with_capacity(nodes.len() * enc.dim());
+            for (i, n) in nodes.iter().enumerate() {
+                let v = enc
+                    .encode(&n.description)
+                    .with_context(|| format!("encoding record {}", i + 1))?;
+                data.extend_from_slice(&v);
+                pb.inc(1);
+            }
+            pb.finish_and_clear();
+            meta.insert(
+                "text_encoder".into(),
+                "sentence-transformers/all-MiniLM-L6-v2 (ste-infer, tract)".into(),
+            );
+            Array2 {
+                rows: nodes.len(),
+                cols: enc.dim(),
+                data,
+            }
+        }
+    };
+    let video = match (&a.video_npy, from_st("video")?, a.synthetic_video_seed) {
+        (Some(p), _, _) => {
+            meta.insert(
+                "video_encoder".into(),
+                format!("precomputed ({})", p.display()),
+            );
+            build::read_npy(p)?
+        }
+        (None, Some(x), _) => {
+            meta.insert("video_encoder".into(), "precomputed (features file)".into());
+            x
+        }
+        (None, None, Some(seed)) => {
+            meta.insert("synthetic".into(), "video_features".into());
+            meta.insert(
+                "video_encoder".into(),
+                format!("SYNTHETIC: seeded room-prototype features (seed={seed}, dim={}), not from a vision encoder", a.synthetic_video_dim),
+            );
+            build::synthetic_video_features(&nodes, a.synthetic_video_dim, seed)
+        }
+        (None, None, None) => bail!(
+            "no video features: give --video-npy, --features with a `video` tensor, or --synthetic-video-seed"
+        ),
+    };
+    let data = build::build_kg(nodes, rec, text, video, meta)?;
+    write(&a.out, &data, a.f32, a.ivf_lists)
+}
+
+fn info(a: &InfoArgs) -> Result<()> {
+    let kg = open(&a.kg)?;
+    let s = kg.stats();
+    let mut meta: Vec<(&String, &String)> = kg.metadata().iter().collect();
+    meta.sort();
+    if a.json {
+        let m: BTreeMap<&String, &String> = meta.into_iter().collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({"stats": s, "metadata": m}))?
+        );
+        return Ok(());
+    }
+    println!(
+        "file        {} ({:.1} MB)",
+        kg_path(&a.kg).display(),
+        kg.file_len() as f64 / 1e6
+    );
+    for (k, v) in meta {
+        println!("meta        {k} = {v}");
+    }
+    println!(
+        "nodes       {}  (Event {}, Scene {}; event:scene = {:.2}:1)",
+        s.nodes,
+        s.events,
+        s.scenes,
+        s.events as f64 / s.scenes.max(1) as f64
+    );
+    println!("edges       {}", s.edges);
+    println!("videos      {}", s.videos);
+    println!(
+        "dims        text {}, video {} ({:?})",
+        kg.text_dim(),
+        kg.video_dim(),
+        kg.feature_dtype()
+    );
+    println!(
+        "out-degree  mean {:.3}, max {}; in-degree max {}; sources {}, sinks {}",
+        s.mean_out_degree, s.max_out_degree, s.max_in_degree, s.sources, s.sinks
+    );
+    println!(
+        "out-degree histogram (0,1,2,3,>=4): {:?}",
+        s.out_degree_hist
+    );
+    println!(
+        "clip length: mean {:.2} s, unknown {}",
+        s.clip_mean_s, s.clip_unknown
+    );
+    let max = s.clip_len_hist.iter().copied().max().unwrap_or(0).max(1);
+    for (i, c) in s.clip_len_hist.iter().enumerate() {
+        if *c > 0 {
+            let label = if i == 30 {
+                ">=30".to_string()
+            } else {
+                format!("{i:2}-{:<2}", i + 1)
+            };
+            println!("  {label:>6} s {c:7} {}", "#".repeat(c * 40 / max));
+        }
+    }
+    println!(
+        "ivf index   {}",
+        kg.ivf()
+            .map_or("none".to_string(), |v| format!("{} lists", v.lists))
+    );
+    Ok(())
+}
+
+fn query(a: &QueryArgs) -> Result<()> {
+    let instruction = ste_kg::prepare_instruction(&a.instruction)?;
+    let kg = open(&a.kg)?;
+    let enc = encoder(&a.encoder_dir)?;
+    let q = enc
+        .encode(&instruction)
+        .context("encoding the instruction")?;
+    let p = CoarseParams {
+        k: a.k,
+        max_depth: a.depth,
+        max_nodes: a.max_nodes,
+        search: a
+            .nprobe
+            .map_or(Search::Exact, |nprobe| Search::Ivf { nprobe }),
+    };
+    let sub = ste_kg::coarse(&kg, &q, &p)?;
+    let ranked = ste_kg::rank_subgraph(&kg, &sub, &q)?;
+    let ids: Vec<u32> = ranked.iter().map(|h| h.id).collect();
+    let augmented = ste_kg::augment(
+        &instruction,
+        &kg,
+        &ids,
+        Mix {
+            events: a.events,
+            scenes: a.scenes,
+        },
+    );
+    if a.json {
+        let seeds: Vec<serde_json::Value> = sub
+            .seeds
+            .iter()
+            .map(|h| {
+                serde_json::json!({
+                    "id": h.id, "score": h.score, "label": kg.label(h.id).as_str(),
+                    "source_room": kg.source_room(h.id), "target_room": kg.target_room(h.id),
+                    "text": kg.text(h.id),
+                })
+            })
+            .collect();
+        let out =
+            serde_json::json!({"seeds": seeds, "subgraph": sub.nodes, "augmented": augmented});
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!("instruction: {instruction}");
+    println!("seeds:");
+    for h in &sub.seeds {
+        println!(
+            "  {:>6}  {:.4}  {:5}  {} -> {}  {}",
+            h.id,
+            h.score,
+            kg.label(h.id).as_str(),
+            kg.source_room(h.id),
+            kg.target_room(h.id),
+            kg.text(h.id)
+        );
+    }
+    println!("subgraph ({} nodes): {:?}", sub.nodes.len(), sub.nodes);
+    println!("augmented: {augmented}");
+    Ok(())
+}
+
+fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match &cli.cmd {
+        Cmd::Build(a) => build_cmd(a),
+        Cmd::Synth(a) => synth(a),
+        Cmd::Info(a) => info(a),
+        Cmd::Verify(a) => {
+            let kg = open(a)?;
+            println!(
+                "OK {}: {} nodes, {} edges, checksum {}",
+                kg_path(a).display(),
+                kg.num_nodes(),
+                kg.num_edges(),
+                kg.metadata().get("checksum").map_or("", String::as_str)
+            );
+            Ok(())
+        }
+        Cmd::Query(a) => query(a),
+        Cmd::Bench(a) => bench::run(a),
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .init();
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("kg: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
