@@ -65,6 +65,10 @@ impl MessageValue {
             .position(|f| f.name == name)
             .and_then(|i| self.fields.get(i))
     }
+    /// Convert to a `serde_json::Value` object (the mapping of the module doc).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
     /// Iterate `(field name, value)`.
     pub fn iter(&self) -> impl Iterator<Item = (&str, &Value)> {
         self.ty

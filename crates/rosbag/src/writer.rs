@@ -455,3 +455,42 @@ impl BagWriter {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(path: &Path) -> Vec<u8> {
+        let mut w = BagWriter::create(path, WriterOptions::default()).unwrap();
+        let spec = TopicSpec {
+            name: "/chatter".into(),
+            type_name: "std_msgs/msg/String".into(),
+            schema: "string data\n".into(),
+            type_hash: String::new(),
+            qos: vec![QosProfile::default()],
+        };
+        w.add_topic(&spec).unwrap();
+        for i in 0..100u64 {
+            let s = format!("message {i}");
+            let mut d = vec![0, 1, 0, 0];
+            d.extend(((s.len() + 1) as u32).to_le_bytes());
+            d.extend(s.as_bytes());
+            d.push(0);
+            w.write_raw("/chatter", 1000 + i, None, &d).unwrap();
+        }
+        w.finish().unwrap();
+        std::fs::read(path).unwrap()
+    }
+
+    #[test]
+    fn same_calls_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        // The file name is part of the rosbag2 metadata, so use the same name twice.
+        std::fs::create_dir(dir.path().join("a")).unwrap();
+        std::fs::create_dir(dir.path().join("b")).unwrap();
+        let a = write(&dir.path().join("a/x.mcap"));
+        let b = write(&dir.path().join("b/x.mcap"));
+        let first = a.iter().zip(&b).position(|(x, y)| x != y);
+        assert_eq!((a.len(), first), (b.len(), None));
+    }
+}

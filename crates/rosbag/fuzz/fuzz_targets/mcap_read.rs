@@ -1,0 +1,26 @@
+//! MCAP reader (summary/indexed and streaming paths) on arbitrary bytes: open, info, read every
+//! message, decode each with its schema.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use ste_rosbag::{Bag, Filter};
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(bag) = Bag::from_mcap_bytes("fuzz.mcap", data.to_vec()) else { return };
+    let _ = bag.info();
+    let Ok(it) = bag.messages(&Filter::all()) else { return };
+    for m in it.take(10_000) {
+        let Ok(m) = m else { break };
+        let _ = bag.decode(&m);
+    }
+    if let Some(t) = bag.info().topics.first() {
+        let f = Filter::topics([t.name.clone()]).time_range(Some(bag.info().start_ns + 1), Some(bag.info().end_ns));
+        if let Ok(it) = bag.messages(&f) {
+            for m in it.take(10_000) {
+                if m.is_err() {
+                    break;
+                }
+            }
+        }
+    }
+});

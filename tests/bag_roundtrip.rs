@@ -1,0 +1,302 @@
+//! Bags written by `rosbags` (sqlite3 and MCAP) are read by ours with the values rosbags
+//! decodes; bags written by ours are read by `rosbags` and by `mcap` + `mcap-ros2-support` with
+//! the values our decoder gives, and have the rosbag2 MCAP layout (checked with `mcap`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value as Json;
+use ste_msgs::{geometry_msgs, sensor_msgs, std_msgs, tf2_msgs};
+use ste_rosbag::{Bag, BagWriter, Filter, QosProfile, TopicSpec, WriterOptions};
+
+use crate::bag_real::{compare_bag, run_oracle, run_oracle_with};
+use crate::support;
+
+#[test]
+fn bag_roundtrip_rosbags_written_bags_read_by_ours() {
+    let Some(py) = support::python() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let st = Command::new(&py)
+        .arg(support::oracle("bag_write.py"))
+        .arg(dir.path())
+        .status()
+        .expect("bag_write.py");
+    assert!(st.success());
+    let bags = vec![
+        dir.path().join("rosbags_sqlite3"),
+        dir.path().join("rosbags_mcap"),
+    ];
+    let oracle = run_oracle(&py, &bags);
+    for (b, o) in bags.iter().zip(&oracle) {
+        assert_eq!(o.oracle.as_deref(), Some("rosbags"), "{:?}", o.error);
+        let n = compare_bag(b, o);
+        assert_eq!(n, 21, "{}", b.display());
+        let bag = Bag::open(b).expect("open");
+        assert_eq!(bag.info().topics.len(), 6);
+        // typed decoding of the same messages agrees with the dynamic decoder
+        for m in bag.messages(&Filter::topics(["/scan"])).expect("msgs") {
+            let m = m.expect("msg");
+            let typed: sensor_msgs::LaserScan = bag.decode_typed(&m).expect("typed");
+            let dynamic = bag.decode(&m).expect("dynamic");
+            let Some(ste_rosbag::Value::Array(r)) = dynamic.get("ranges") else {
+                panic!("ranges")
+            };
+            assert_eq!(r.len(), typed.ranges.len());
+            for (a, b) in r.iter().zip(&typed.ranges) {
+                let ste_rosbag::Value::F32(a) = a else {
+                    panic!("f32")
+                };
+                assert!(a.to_bits() == b.to_bits());
+            }
+        }
+    }
+}
+
+fn typed_messages(w: &mut BagWriter) {
+    let t0 = 1_600_000_000_000_000_000u64;
+    for (i, s) in ["", "plain", "ünïcødé ✓ 你好", &"long ".repeat(200)]
+        .iter()
+        .enumerate()
+    {
+        w.write(
+            "/chatter",
+            t0 + i as u64,
+            &std_msgs::String {
+                data: s.to_string(),
+            },
+        )
+        .expect("write");
+    }
+    let mut scan = sensor_msgs::LaserScan::default();
+    scan.header.frame_id = "laser_frame".into();
+    scan.header.stamp.sec = 12;
+    scan.header.stamp.nanosec = 345;
+    scan.range_min = 0.1;
+    scan.range_max = 12.0;
+    scan.ranges = vec![
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        0.5,
+        -0.0,
+        f32::MIN_POSITIVE,
+        1e-45,
+    ];
+    scan.intensities = (0..720).map(|i| i as f32 * 0.25).collect();
+    w.write("/scan", t0 + 10, &scan).expect("write");
+    scan.ranges.clear();
+    scan.intensities.clear();
+    w.write("/scan", t0 + 11, &scan).expect("write");
+    let mut tw = geometry_msgs::Twist::default();
+    tw.linear.x = 0.25;
+    tw.angular.z = -1.5;
+    w.write("/cmd_vel", t0 + 5, &tw).expect("write");
+    let mut tf = tf2_msgs::TFMessage::default();
+    let mut t = geometry_msgs::TransformStamped::default();
+    t.child_frame_id = "base_link".into();
+    t.header.frame_id = "odom".into();
+    t.transform.rotation.w = 1.0;
+    tf.transforms = vec![t.clone(), t];
+    w.write("/tf", t0 + 7, &tf).expect("write");
+}
+
+/// Copy every message of a real bag into our writer with `write_raw`.
+fn copy_real(w: &mut BagWriter, src: &Path) -> usize {
+    let bag = Bag::open(src).expect("open source");
+    for t in &bag.info().topics {
+        let def = t.definition.as_ref().expect("definition");
+        w.add_topic(&TopicSpec {
+            name: t.name.clone(),
+            type_name: t.type_name.clone(),
+            schema: def.text.clone(),
+            type_hash: t.type_description_hash.clone().unwrap_or_default(),
+            qos: if t.offered_qos_profiles.is_empty() {
+                vec![QosProfile::best_effort()]
+            } else {
+                t.offered_qos_profiles.clone()
+            },
+        })
+        .expect("add topic");
+    }
+    let mut n = 0;
+    for m in bag.messages(&Filter::all()).expect("msgs") {
+        let m = m.expect("msg");
+        w.write_raw(&m.topic, m.log_time_ns, m.publish_time_ns, &m.data)
+            .expect("write_raw");
+        n += 1;
+    }
+    n
+}
+
+#[test]
+fn bag_roundtrip_ours_read_by_rosbags_and_mcap_ros2() {
+    let (Some(py), Some(shared)) = (support::python(), support::shared_dir()) else {
+        return;
+    };
+    let real = shared.join("bags/real");
+    let dir = tempfile::tempdir().expect("tempdir");
+    // 1. typed ste-msgs messages, single file; 2. real db3 bags copied (directory output);
+    // 3. the Costmap bag (a type with no Rust struct).
+    let typed = dir.path().join("typed.mcap");
+    let mut w = BagWriter::create(&typed, WriterOptions::default()).expect("create");
+    typed_messages(&mut w);
+    w.finish().expect("finish");
+    let mut outs = vec![typed.clone()];
+    for (name, src) in [
+        ("mumble_dir", real.join("mumble/kitchen_1/db3")),
+        (
+            "autoware_dir",
+            real.join("autoware_ego_trajectory/db3/bag_ego_trajectory.db3"),
+        ),
+        ("costmap_dir", real.join("nav2_cm_moving_obstacle/mcap")),
+    ] {
+        let out = dir.path().join(name);
+        let mut w = BagWriter::create(
+            &out,
+            WriterOptions {
+                chunk_size: 64 * 1024,
+                ..Default::default()
+            },
+        )
+        .expect("create");
+        let n = copy_real(&mut w, &src);
+        let s = w.finish().expect("finish");
+        assert_eq!(s.message_count, n as u64);
+        assert!(s.metadata_path.is_some());
+        // byte-identical payloads and times
+        let a = Bag::open(&src).expect("src");
+        let b = Bag::open(&out).expect("ours");
+        let ma: Vec<_> = a
+            .messages(&Filter::all())
+            .expect("m")
+            .map(|m| m.expect("m"))
+            .map(|m| (m.log_time_ns, m.topic.to_string(), m.data))
+            .collect();
+        let mb: Vec<_> = b
+            .messages(&Filter::all())
+            .expect("m")
+            .map(|m| m.expect("m"))
+            .map(|m| (m.log_time_ns, m.topic.to_string(), m.data))
+            .collect();
+        assert_eq!(ma, mb, "{name}: payloads survive the copy");
+        outs.push(out);
+    }
+    for only in ["rosbags", "mcap_ros2"] {
+        let oracle = run_oracle_with(&py, &outs, Some(only));
+        for (b, o) in outs.iter().zip(&oracle) {
+            assert_eq!(
+                o.oracle.as_deref(),
+                Some(only),
+                "{}: {:?}",
+                b.display(),
+                o.error
+            );
+            let n = compare_bag(b, o);
+            println!("{} read by {only}: {n} messages equal", b.display());
+            assert!(n > 0);
+        }
+    }
+    // Layout, checked with the `mcap` package.
+    let files: Vec<PathBuf> = vec![
+        typed.clone(),
+        dir.path().join("mumble_dir/mumble_dir_0.mcap"),
+    ];
+    let out = Command::new(&py)
+        .arg(support::oracle("bag_inspect.py"))
+        .args(&files)
+        .output()
+        .expect("inspect");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: Json = serde_json::from_str(line).expect("json");
+        assert_eq!(v["profile"], "ros2");
+        assert!(
+            v["schemas"]
+                .as_array()
+                .expect("schemas")
+                .iter()
+                .all(|s| s["encoding"] == "ros2msg")
+        );
+        for c in v["channels"].as_array().expect("channels") {
+            assert_eq!(c["message_encoding"], "cdr");
+            let q = c["metadata"]["offered_qos_profiles"].as_str().expect("qos");
+            assert!(q.starts_with("- history: "), "{q}");
+            assert!(
+                q.contains("\n  reliability: ") && q.contains("\n  deadline:\n    sec: "),
+                "{q}"
+            );
+            let h = c["metadata"]["topic_type_hash"].as_str().expect("hash");
+            assert!(h.is_empty() || h.starts_with("RIHS01_"), "{h}");
+        }
+        assert_eq!(v["chunk_compression"], serde_json::json!(["zstd"]));
+        assert!(v["chunk_count"].as_u64().expect("chunks") >= 1);
+        assert_eq!(
+            v["message_index_channels"].as_array().expect("mx").len(),
+            v["channels"].as_array().expect("ch").len()
+        );
+        let md = v["metadata"].as_array().expect("metadata");
+        let r = md
+            .iter()
+            .find(|m| m["name"] == "rosbag2")
+            .expect("rosbag2 metadata record");
+        let sm = r["metadata"]["serialized_metadata"]
+            .as_str()
+            .expect("serialized_metadata");
+        assert!(
+            sm.starts_with("version: 9\nstorage_identifier: mcap\n"),
+            "{sm}"
+        );
+        assert!(
+            sm.contains(&format!(
+                "message_count: {}",
+                v["statistics"]["message_count"]
+            )),
+            "{sm}"
+        );
+    }
+    // Typed hash of a known type is what ste-msgs computes.
+    let b = Bag::open(&typed).expect("open");
+    let t = b.info().topic("/scan").expect("scan");
+    assert_eq!(
+        t.type_description_hash.as_deref(),
+        Some(
+            ste_msgs::type_hash("sensor_msgs/msg/LaserScan")
+                .expect("hash")
+                .as_str()
+        )
+    );
+    assert_eq!(t.offered_qos_profiles, vec![QosProfile::default()]);
+}
+
+#[test]
+fn bag_roundtrip_writer_is_deterministic() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut bytes = Vec::new();
+    for i in 0..2 {
+        // same file name (it is part of the rosbag2 metadata), different directories
+        std::fs::create_dir(dir.path().join(format!("d{i}"))).expect("mkdir");
+        let p = dir.path().join(format!("d{i}/same.mcap"));
+        let mut w = BagWriter::create(&p, WriterOptions::default()).expect("create");
+        typed_messages(&mut w);
+        w.finish().expect("finish");
+        bytes.push(std::fs::read(&p).expect("read"));
+    }
+    assert_eq!(bytes[0], bytes[1], "same input, same bytes");
+    // and the directory form writes the same MCAP content plus metadata.yaml
+    let d = dir.path().join("as_dir");
+    let mut w = BagWriter::create(&d, WriterOptions::default()).expect("create");
+    typed_messages(&mut w);
+    w.finish().expect("finish");
+    let yaml = std::fs::read_to_string(d.join("metadata.yaml")).expect("metadata.yaml");
+    assert!(
+        yaml.starts_with("rosbag2_bagfile_information:\n  version: 9\n"),
+        "{yaml}"
+    );
+    let bag = Bag::open(&d).expect("open dir");
+    assert_eq!(bag.info().message_count, 9);
+    assert_eq!(bag.info().ros_distro.as_deref(), Some("jazzy"));
+}
