@@ -4,3 +4,6 @@ mod support;
 mod gate_faults;
 mod gate_nav2;
 mod gate_safety;
+mod bag_real;
+mod bag_conformance;
+mod bag_roundtrip;
