@@ -116,3 +116,119 @@ pub fn from_cdr<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
     }
     Ok(value)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::random_message;
+    use crate::sensor_msgs::LaserScan;
+    use crate::std_msgs::{Bool, Empty, String as RosString};
+
+    /// Bytes produced by `rosbags` 0.11.9 (`Typestore.serialize_cdr`, Humble store).
+    #[test]
+    fn known_bytes_from_rosbags() {
+        let s = RosString { data: "ab".into() };
+        assert_eq!(to_cdr(&s), [0, 1, 0, 0, 3, 0, 0, 0, b'a', b'b', 0]);
+        assert_eq!(to_cdr(&Bool { data: true }), [0, 1, 0, 0, 1]);
+        assert_eq!(to_cdr(&Empty::default()), [0, 1, 0, 0, 0]);
+    }
+
+    /// Alignment is relative to the end of the header: a float64 after a uint8 starts at body 8.
+    #[test]
+    fn alignment_is_relative_to_the_body() {
+        let st = crate::diagnostic_msgs::DiagnosticStatus {
+            level: 0xfe,
+            name: "x".into(),
+            ..Default::default()
+        };
+        let b = to_cdr(&st);
+        // level at body 0, padding to 4, string length 2 at body 4..8, "x\0" at 8..10.
+        assert_eq!(&b[4..14], &[0xfe, 0, 0, 0, 2, 0, 0, 0, b'x', 0]);
+        let p = crate::geometry_msgs::PoseStamped::default();
+        let b = to_cdr(&p);
+        // header: stamp (8) + frame_id len (4) + "\0" (1) = 13, pad to 16, then 7 float64.
+        assert_eq!(b.len(), 4 + 16 + 7 * 8);
+    }
+
+    macro_rules! roundtrip_all {
+        ($($t:ty),*) => {$(
+            for seed in 0..100u64 {
+                let v: $t = random_message(seed);
+                let bytes = to_cdr(&v);
+                let back: $t = from_cdr(&bytes).unwrap_or_else(|e| panic!("{} seed {seed}: {e}", stringify!($t)));
+                assert_eq!(to_cdr(&back), bytes, "{} seed {seed}", stringify!($t));
+                // Up to 3 bytes of padding are accepted, 4 are not.
+                for pad in 1..=3 {
+                    let mut p = bytes.clone();
+                    p.extend(std::iter::repeat_n(0u8, pad));
+                    assert_eq!(to_cdr(&from_cdr::<$t>(&p).unwrap()), bytes);
+                }
+                let mut p = bytes.clone();
+                p.extend([0u8; 4]);
+                assert!(matches!(from_cdr::<$t>(&p), Err(CdrError::TrailingBytes { .. })));
+                // Every strict prefix is an error (it lacks part of the last member), never a panic.
+                if seed < 5 {
+                    let step = (bytes.len() / 256).max(1);
+                    for cut in (0..bytes.len()).step_by(step) {
+                        assert!(from_cdr::<$t>(&bytes[..cut]).is_err(), "{} seed {seed} cut {cut}", stringify!($t));
+                    }
+                }
+            }
+        )*};
+    }
+
+    #[test]
+    fn every_type_roundtrips_with_padding_and_never_panics_on_prefixes() {
+        crate::for_each_message_type!(roundtrip_all);
+    }
+
+    #[test]
+    fn big_endian_payloads_decode() {
+        let v: LaserScan = random_message(11);
+        let mut be = CDR_BE_HEADER.to_vec();
+        cdr_encoding::to_writer::<_, byteorder::BigEndian, _>(&mut be, &v).unwrap();
+        let back: LaserScan = from_cdr(&be).unwrap();
+        assert_eq!(to_cdr(&back), to_cdr(&v));
+    }
+
+    #[test]
+    fn huge_sequence_length_is_truncated_error_not_allocation() {
+        let mut b = to_cdr(&LaserScan::default());
+        // ranges length sits right after header(4+4+4+1 -> padded 16)... find it: the first
+        // zero u32 after the 7 float32 fields. Body: header 16, 7*4 = 28 -> ranges len at 44.
+        b[4 + 44..4 + 48].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(
+            from_cdr::<LaserScan>(&b),
+            Err(CdrError::Truncated { .. })
+        ));
+        let mut img = to_cdr(&crate::sensor_msgs::Image::default());
+        let n = img.len();
+        img[n - 4..].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(
+            from_cdr::<crate::sensor_msgs::Image>(&img),
+            Err(CdrError::Truncated { .. })
+        ));
+    }
+
+    #[test]
+    fn garbage_gives_typed_errors() {
+        assert!(matches!(
+            from_cdr::<Bool>(&[0, 1]),
+            Err(CdrError::MissingHeader { len: 2 })
+        ));
+        assert!(matches!(
+            from_cdr::<Bool>(&[0, 7, 0, 0, 1]),
+            Err(CdrError::UnsupportedEncapsulation { id: [0, 7] })
+        ));
+        assert!(matches!(
+            from_cdr::<Bool>(&[0, 1, 0, 0, 2]),
+            Err(CdrError::Invalid { .. })
+        ));
+        assert!(matches!(
+            from_cdr::<RosString>(&[0, 1, 0, 0, 2, 0, 0, 0, 0xff, 0]),
+            Err(CdrError::Invalid { .. })
+        ));
+        let e = from_cdr::<LaserScan>(&[0, 1, 0, 0, 1]).unwrap_err();
+        assert!(e.to_string().contains("LaserScan"), "{e}");
+    }
+}

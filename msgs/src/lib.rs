@@ -14,6 +14,8 @@
 //! - [`definition`], [`schema`], [`type_hash`], [`dds_type`]: the same lookups by name, for
 //!   every known type, also under old names without `/msg/`.
 //! - [`spec`]: a `.msg` parser (fields, constants, rosbag2's dependency rule).
+//! - [`json_text`]: messages as JSON text with NaN / Infinity literals (Python's dialect).
+//! - [`random`]: random instances of any message type, for property tests.
 //!
 //! ```
 //! use ste_msgs::{RosMessage, from_cdr, to_cdr, geometry_msgs::Twist};
@@ -40,7 +42,9 @@ pub mod builtin_interfaces;
 pub mod cdr;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
+pub mod json_text;
 pub mod nav_msgs;
+pub mod random;
 pub mod rcl_interfaces;
 pub mod registry;
 pub mod rosgraph_msgs;
@@ -74,6 +78,65 @@ pub trait RosMessage:
     fn type_hash() -> String {
         registry::type_hash(Self::ROS_TYPE).expect("every RosMessage is in the registry (tested)")
     }
+}
+
+/// Calls macro `$m` once with the paths of every message struct of this crate, comma separated,
+/// e.g. to dispatch on a type name or to run a test over every type:
+///
+/// ```
+/// macro_rules! count { ($($t:ty),*) => { [$(<$t as ste_msgs::RosMessage>::ROS_TYPE),*].len() } }
+/// assert_eq!(ste_msgs::for_each_message_type!(count), ste_msgs::known_types().count());
+/// ```
+#[macro_export]
+macro_rules! for_each_message_type {
+    ($m:ident) => {
+        $m!(
+            $crate::builtin_interfaces::Time,
+            $crate::builtin_interfaces::Duration,
+            $crate::std_msgs::Header,
+            $crate::std_msgs::String,
+            $crate::std_msgs::Bool,
+            $crate::std_msgs::Empty,
+            $crate::std_msgs::Float32,
+            $crate::std_msgs::ColorRGBA,
+            $crate::geometry_msgs::Point,
+            $crate::geometry_msgs::Vector3,
+            $crate::geometry_msgs::Quaternion,
+            $crate::geometry_msgs::Pose,
+            $crate::geometry_msgs::PoseStamped,
+            $crate::geometry_msgs::PoseWithCovariance,
+            $crate::geometry_msgs::PoseWithCovarianceStamped,
+            $crate::geometry_msgs::Twist,
+            $crate::geometry_msgs::TwistStamped,
+            $crate::geometry_msgs::TwistWithCovariance,
+            $crate::geometry_msgs::Transform,
+            $crate::geometry_msgs::TransformStamped,
+            $crate::sensor_msgs::LaserScan,
+            $crate::sensor_msgs::Image,
+            $crate::sensor_msgs::CompressedImage,
+            $crate::sensor_msgs::CameraInfo,
+            $crate::sensor_msgs::RegionOfInterest,
+            $crate::sensor_msgs::Imu,
+            $crate::nav_msgs::Odometry,
+            $crate::nav_msgs::OccupancyGrid,
+            $crate::nav_msgs::MapMetaData,
+            $crate::nav_msgs::Path,
+            $crate::tf2_msgs::TFMessage,
+            $crate::rosgraph_msgs::Clock,
+            $crate::rcl_interfaces::Log,
+            $crate::diagnostic_msgs::DiagnosticArray,
+            $crate::diagnostic_msgs::DiagnosticStatus,
+            $crate::diagnostic_msgs::KeyValue,
+            $crate::visualization_msgs::Marker,
+            $crate::visualization_msgs::MarkerArray,
+            $crate::visualization_msgs::UVCoordinate,
+            $crate::visualization_msgs::MeshFile,
+            $crate::ste_vln_msgs::NavigatorStatus,
+            $crate::ste_vln_msgs::KnowledgeEvent,
+            $crate::ste_vln_msgs::RetrievedKnowledge,
+            $crate::ste_vln_msgs::GateState
+        )
+    };
 }
 
 /// Implements [`RosMessage`] for a struct named like its ROS type in package `$pkg`, with the

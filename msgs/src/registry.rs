@@ -9,65 +9,18 @@ use std::sync::OnceLock;
 
 use sha2::{Digest, Sha256};
 
+use crate::RosMessage;
 use crate::spec::{
     ArrayKind, BaseType, MsgField, Primitive, msg_dependencies, normalize_type_name, parse_msg,
     split_type_name,
 };
-use crate::{RosMessage, builtin_interfaces as bi, diagnostic_msgs as diag, geometry_msgs as geo};
-use crate::{nav_msgs as nav, rcl_interfaces as rcl, rosgraph_msgs as rg, sensor_msgs as sen};
-use crate::{std_msgs as std_, ste_vln_msgs as ste, tf2_msgs as tf2, visualization_msgs as vis};
 
 macro_rules! table {
     ($($t:ty),* $(,)?) => { &[$((<$t>::ROS_TYPE, <$t>::DEFINITION)),*] };
 }
 
 /// `(ros_type, .msg text)` of every known type, in package order.
-static TABLE: &[(&str, &str)] = table![
-    bi::Time,
-    bi::Duration,
-    std_::Header,
-    std_::String,
-    std_::Bool,
-    std_::Empty,
-    std_::Float32,
-    std_::ColorRGBA,
-    geo::Point,
-    geo::Vector3,
-    geo::Quaternion,
-    geo::Pose,
-    geo::PoseStamped,
-    geo::PoseWithCovariance,
-    geo::PoseWithCovarianceStamped,
-    geo::Twist,
-    geo::TwistStamped,
-    geo::TwistWithCovariance,
-    geo::Transform,
-    geo::TransformStamped,
-    sen::LaserScan,
-    sen::Image,
-    sen::CompressedImage,
-    sen::CameraInfo,
-    sen::RegionOfInterest,
-    sen::Imu,
-    nav::Odometry,
-    nav::OccupancyGrid,
-    nav::MapMetaData,
-    nav::Path,
-    tf2::TFMessage,
-    rg::Clock,
-    rcl::Log,
-    diag::DiagnosticArray,
-    diag::DiagnosticStatus,
-    diag::KeyValue,
-    vis::Marker,
-    vis::MarkerArray,
-    vis::UVCoordinate,
-    vis::MeshFile,
-    ste::NavigatorStatus,
-    ste::KnowledgeEvent,
-    ste::RetrievedKnowledge,
-    ste::GateState,
-];
+static TABLE: &[(&str, &str)] = crate::for_each_message_type!(table);
 
 struct Derived {
     schema: String,
