@@ -206,7 +206,7 @@ def action_ing(action: str) -> str:
 def scene_text(rng: random.Random, room: str) -> str:
     r = rng.choice(ROOM_ALIASES[room])
     d1, d2, d3 = rng.sample(DETAILS[room], 3)
-    light = rng.choice(["bright and airy", "warmly lit", "small but tidy", "spacious", "cosy", "modern"])
+    light = rng.choice(["warmly lit", "small but tidy", "spacious", "cosy", "modern"])
     templates = [
         f"The {r} has {d1} and {d2}.",
         f"A {light} {r} with {d1}, {d2} and {d3}.",
