@@ -7,3 +7,4 @@ mod gate_safety;
 mod bag_real;
 mod bag_conformance;
 mod bag_roundtrip;
+mod infer_minilm;
