@@ -8,3 +8,4 @@ mod bag_real;
 mod bag_conformance;
 mod bag_roundtrip;
 mod infer_minilm;
+mod msgs_cdr;
