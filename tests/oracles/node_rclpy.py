@@ -3,6 +3,7 @@
 usage: node_rclpy.py CASE PEER [PEER ARGS...]
   types     every type both directions, exact values (LaserScan best effort)
   graph     node name/namespace/topic types, parameter services, /rosout, remapping, SIGTERM zero
+  simtime   -p use_sim_time:=true follows /clock; setting it false returns to system time
   connect   expect the String to get through (domain test);  noconnect: expect it not to
 Exit 0 on success; an AssertionError names the first difference.
 """
@@ -224,6 +225,34 @@ def case_connect(node, peer, expect):
         print("ok noconnect", flush=True)
 
 
+def case_simtime(node, peer, ns, name):
+    from rosgraph_msgs.msg import Clock
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
+    pub = node.create_publisher(Clock, "/clock", 10)
+    want = 1234 * 10**9 + 5
+    end = time.time() + 15
+    now = None
+    while time.time() < end:
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = 1234, 5
+        pub.publish(c)
+        spin()
+        peer.send("NOW")
+        now = int(peer.wait_for("NOW ", spin=spin).split()[1])
+        if now == want:
+            break
+        time.sleep(0.1)
+    assert now == want, f"use_sim_time: now {now} != /clock {want}"
+    req = SetParameters.Request(parameters=[
+        Parameter(name="use_sim_time", value=pv(type=ParameterType.PARAMETER_BOOL, bool_value=False))])
+    r = call(node, SetParameters, f"{ns.rstrip('/')}/{name}/set_parameters", req)
+    assert r.results[0].successful, r.results[0].reason
+    peer.send("NOW")
+    now = int(peer.wait_for("NOW ", spin=spin).split()[1])
+    assert abs(now - time.time_ns()) < 5 * 10**9, f"system time expected after use_sim_time:=false, got {now}"
+    print("ok simtime", flush=True)
+
+
 def main():
     case, peer_argv = sys.argv[1], sys.argv[2:]
     rclpy.init(args=["oracle"])  # not sys.argv: the peer's --ros-args must not rename us
@@ -241,6 +270,8 @@ def main():
             case_types(node, peer)
         elif case == "graph":
             case_graph(node, peer, ns, name)
+        elif case == "simtime":
+            case_simtime(node, peer, ns, name)
         elif case in ("connect", "noconnect"):
             case_connect(node, peer, case == "connect")
         else:

@@ -232,6 +232,8 @@ struct ParamServers {
 }
 
 type ChangeTx = async_channel::Sender<(String, ParamValue)>;
+type Validator = Box<dyn Fn(&ParamStore) -> Result<(), String> + Send>;
+type SharedValidator = Arc<Mutex<Option<Validator>>>;
 
 /// A ROS 2 node on DDS.
 pub struct RosNode {
@@ -247,6 +249,7 @@ pub struct RosNode {
     clock: Option<Subscription<Clock>>,
     rosout: Option<Publisher<Log>>,
     param_changes: (ChangeTx, async_channel::Receiver<(String, ParamValue)>),
+    validator: SharedValidator,
     bg: Option<std::thread::JoinHandle<()>>,
     stop: Option<async_channel::Sender<()>>,
 }
@@ -304,10 +307,43 @@ impl RosNode {
         decls: Vec<ParamDecl>,
         args: RosArgs,
     ) -> Result<Self, NodeError> {
+        Self::build(default_name, default_namespace, args, |a, f| {
+            ParamStore::load(decls, a, f)
+        })
+    }
+
+    /// Like [`RosNode::new`], but every parameter found in the files and `-p` for this node is
+    /// accepted and served (see [`ParamStore::load_open`]); the caller checks them with its typed
+    /// struct and installs [`RosNode::set_validator`] for run-time sets.
+    pub fn new_open(
+        default_name: &str,
+        default_namespace: &str,
+        decls: Vec<ParamDecl>,
+        args: RosArgs,
+    ) -> Result<Self, NodeError> {
+        Self::build(default_name, default_namespace, args, |a, f| {
+            ParamStore::load_open(decls, a, f)
+        })
+    }
+
+    /// Check every parameter set received through the services against all parameters as they
+    /// would be after it (e.g. the typed struct's `validate()`); `Err` is the reason sent back.
+    pub fn set_validator(&self, f: impl Fn(&ParamStore) -> Result<(), String> + Send + 'static) {
+        if let Ok(mut v) = self.validator.lock() {
+            *v = Some(Box::new(f));
+        }
+    }
+
+    fn build(
+        default_name: &str,
+        default_namespace: &str,
+        args: RosArgs,
+        load: impl FnOnce(&RosArgs, &str) -> Result<ParamStore, ParamError>,
+    ) -> Result<Self, NodeError> {
         let name = args.node_name(default_name);
         let namespace = args.namespace(default_name, default_namespace);
         let fqn = crate::args::expand(&namespace, &name, "~");
-        let params = ParamStore::load(decls, &args, &fqn)?;
+        let params = load(&args, &fqn)?;
         let use_sim = params.bool("use_sim_time").unwrap_or(false);
         let domain = crate::domain_id_from_env()?;
         let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
@@ -340,6 +376,7 @@ impl RosNode {
             clock: None,
             rosout: None,
             param_changes: async_channel::unbounded(),
+            validator: Arc::new(Mutex::new(None)),
             bg: None,
             stop: None,
         };
@@ -551,6 +588,7 @@ impl RosNode {
         crate::logging::attach(log_tx, logger, self.clock());
         let params = self.params.clone();
         let changes = self.param_changes.0.clone();
+        let validator = self.validator.clone();
         let sim = self.sim_time.clone();
         let use_sim = self.use_sim_time.clone();
         let fqn = self.fully_qualified_name();
@@ -566,6 +604,7 @@ impl RosNode {
                     stop_rx,
                     params,
                     changes,
+                    validator,
                     sim,
                     use_sim,
                     fqn,
@@ -605,6 +644,7 @@ struct BgTask {
     stop_rx: async_channel::Receiver<()>,
     params: Arc<Mutex<ParamStore>>,
     changes: async_channel::Sender<(String, ParamValue)>,
+    validator: SharedValidator,
     sim: Arc<AtomicI64>,
     use_sim: Arc<AtomicBool>,
     fqn: String,
@@ -685,6 +725,7 @@ async fn background(t: BgTask) {
             stop_rx,
             params,
             changes,
+            validator,
             sim,
             use_sim,
             fqn,
@@ -700,6 +741,7 @@ async fn background(t: BgTask) {
                 inner: BgTaskState {
                     params,
                     changes,
+                    validator,
                     use_sim,
                 },
                 sim,
@@ -780,12 +822,20 @@ struct BgTask2 {
 struct BgTaskState {
     params: Arc<Mutex<ParamStore>>,
     changes: async_channel::Sender<(String, ParamValue)>,
+    validator: SharedValidator,
     use_sim: Arc<AtomicBool>,
 }
 
 impl BgTaskState {
     fn store(&self) -> std::sync::MutexGuard<'_, ParamStore> {
         self.params.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn check(&self, trial: &ParamStore) -> Result<(), String> {
+        match self.validator.lock() {
+            Ok(v) => v.as_ref().map_or(Ok(()), |f| f(trial)),
+            Err(_) => Ok(()),
+        }
     }
 
     fn apply_ok(&self, name: String, v: ParamValue) {
@@ -804,7 +854,17 @@ impl BgTaskState {
             None => Err(format!(
                 "parameter `{name}`: cannot unset a declared parameter"
             )),
-            Some(v) => self.store().set(&name, v.clone()).map(|()| v),
+            Some(v) => {
+                let mut s = self.store();
+                let mut trial = s.clone();
+                trial
+                    .set(&name, v.clone())
+                    .and_then(|()| self.check(&trial))
+                    .map(|()| {
+                        *s = trial;
+                        v
+                    })
+            }
         };
         match r {
             Ok(v) => {
@@ -845,6 +905,12 @@ impl BgTaskState {
                     };
                 }
             }
+        }
+        if let Err(reason) = self.check(&trial) {
+            return raw::SetParametersResult {
+                successful: false,
+                reason,
+            };
         }
         *s = trial;
         drop(s);

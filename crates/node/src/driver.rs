@@ -50,7 +50,7 @@ impl<I: Send + 'static> Driver<I> {
     pub fn subscribe<M>(
         &mut self,
         sub: Subscription<M>,
-        map: impl Fn(M) -> Option<I> + Send + 'static,
+        mut map: impl FnMut(M) -> Option<I> + Send + 'static,
     ) where
         M: ste_msgs::RosMessage,
     {

@@ -14,11 +14,29 @@
 //! - [`Core`] and [`Driver`]: a clock-injected core fed by subscriptions and timers;
 //!   [`Shutdown`]: SIGINT/SIGTERM with a last-output hook.
 //!
-//! ROS distribution: cargo feature `jazzy` (default; PyPI rclpy peers) or `humble`
-//! (`--no-default-features --features humble`, the Leo); only the GID format differs.
+//! # ROS distributions
+//! ros2-client's distribution is a cargo feature, forwarded by this crate: `jazzy` (default, the
+//! PyPI rclpy/Fast DDS peers the tests run against) or `humble` (the Leo's Humble graph; build
+//! with `cargo build -p collision_gate --no-default-features --features humble`). Features are
+//! additive and `jazzy` implies `humble`, so a Humble build must turn default features off.
+//! Only the GID format of the graph info (24 bytes before Iron, 16 after) differs; topics,
+//! types, QoS and CDR are identical, so the interop tests run with `jazzy`, and
+//! `cargo check -p ste-node --no-default-features --features humble` keeps the Humble build
+//! compiling in CI.
 //!
-//! Does not: install a tracing subscriber (binaries call [`init_tracing`]), define message
-//! types (that is `ste-msgs`), or contain node logic (cores are I/O-free structs).
+//! # Known quirks
+//! - ros2-client's spinner subscribes `/clock` as `builtin_interfaces/Time` (CDR-identical to
+//!   `rosgraph_msgs/Clock`); RustDDS then logs one "Inconsistent topic update" error. Our own
+//!   `/clock` reader uses the right type.
+//! - A Python peer must call `rclpy.init(args=[...])`, not the default `sys.argv`, when our
+//!   `--ros-args` are on its command line, or rclpy renames itself after them.
+//!
+//! # Does not
+//! - install a tracing subscriber on its own (binaries call [`init_tracing`]);
+//! - define message types (that is `ste-msgs`);
+//! - contain node logic (cores are I/O-free structs implementing [`Core`]);
+//! - replay bags (the bag driver feeds the same [`Core`] with log times);
+//! - offer DDS security, actions, or lifecycle nodes.
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 

@@ -96,6 +96,20 @@ impl ParamValue {
             Value::Number(n) if n.is_i64() => Self::Integer(n.as_i64()?),
             Value::Number(n) => Self::Double(n.as_f64()?),
             Value::String(s) => Self::String(s.clone()),
+            Value::Sequence(xs) if xs.iter().all(Value::is_bool) && !xs.is_empty() => {
+                Self::BoolArray(xs.iter().filter_map(Value::as_bool).collect())
+            }
+            Value::Sequence(xs) if xs.iter().all(Value::is_i64) && !xs.is_empty() => {
+                Self::IntegerArray(xs.iter().filter_map(Value::as_i64).collect())
+            }
+            Value::Sequence(xs) if xs.iter().all(Value::is_number) && !xs.is_empty() => {
+                Self::DoubleArray(xs.iter().filter_map(Value::as_f64).collect())
+            }
+            Value::Sequence(xs) if xs.iter().all(Value::is_string) => Self::StringArray(
+                xs.iter()
+                    .filter_map(|x| x.as_str().map(str::to_string))
+                    .collect(),
+            ),
             _ => return None,
         })
     }
@@ -290,6 +304,8 @@ pub enum ParamError {
 pub struct ParamStore {
     decls: BTreeMap<String, ParamDecl>,
     values: BTreeMap<String, ParamValue>,
+    origins: BTreeMap<String, Origin>,
+    open: bool,
 }
 
 /// Prefix of the undeclared QoS override parameters.
@@ -301,6 +317,8 @@ impl ParamStore {
         let mut s = Self {
             decls: BTreeMap::new(),
             values: BTreeMap::new(),
+            origins: BTreeMap::new(),
+            open: false,
         };
         let sim = ParamDecl::new(
             "use_sim_time",
@@ -340,6 +358,51 @@ impl ParamStore {
             s.apply(k, &y, Origin::CommandLine, fqn)?;
         }
         Ok(s)
+    }
+
+    /// Like [`ParamStore::load`], but every key found for this node is accepted and declared
+    /// with the type of its value (description "from parameter file"). For nodes whose typed
+    /// parameter struct does its own checking (deserialize [`ParamStore::to_yaml`], then map the
+    /// failing key back to its file and line with [`ParamStore::error_at`]).
+    pub fn load_open(
+        decls: impl IntoIterator<Item = ParamDecl>,
+        args: &RosArgs,
+        fqn: &str,
+    ) -> Result<Self, ParamError> {
+        let mut s = Self::new(decls)?;
+        s.open = true;
+        for path in &args.params_files {
+            let text = std::fs::read_to_string(path).map_err(|source| ParamError::Read {
+                path: path.clone(),
+                source,
+            })?;
+            s.apply_file_text(path, &text, fqn)?;
+        }
+        for (k, v) in &args.params {
+            let y: Value = serde_yaml::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            s.apply(k, &y, Origin::CommandLine, fqn)?;
+        }
+        Ok(s)
+    }
+
+    /// Where `key` (or the first parameter under `key.`) got its value, if from a file or `-p`.
+    pub fn origin(&self, key: &str) -> Option<&Origin> {
+        self.origins.get(key).or_else(|| {
+            let prefix = format!("{key}.");
+            self.origins
+                .iter()
+                .find(|(k, _)| k.starts_with(&prefix))
+                .map(|(_, o)| o)
+        })
+    }
+
+    /// A start-up error for `key` found by a typed check, located at its file and line.
+    pub fn error_at(&self, key: &str, msg: impl Into<String>) -> ParamError {
+        ParamError::Invalid {
+            origin: self.origin(key).cloned().unwrap_or(Origin::CommandLine),
+            key: key.into(),
+            msg: msg.into(),
+        }
     }
 
     /// Apply the text of one ROS 2 parameter file (`path` is for messages).
@@ -401,6 +464,16 @@ impl ParamStore {
     }
 
     fn apply(&mut self, key: &str, v: &Value, origin: Origin, fqn: &str) -> Result<(), ParamError> {
+        if self.open
+            && !self.decls.contains_key(key)
+            && let Some(pv) = ParamValue::from_yaml(v)
+        {
+            let d = ParamDecl::new(key, pv.clone(), "from parameter file");
+            self.decls.insert(key.to_string(), d);
+            self.values.insert(key.to_string(), pv);
+            self.origins.insert(key.to_string(), origin);
+            return Ok(());
+        }
         let Some(decl) = self.decls.get(key) else {
             if key.starts_with(QOS_PREFIX)
                 && let Some(pv) = ParamValue::from_yaml(v)
@@ -429,6 +502,7 @@ impl ParamStore {
         })?;
         decl.check(&pv).map_err(invalid)?;
         self.values.insert(key.to_string(), pv);
+        self.origins.insert(key.to_string(), origin);
         Ok(())
     }
 
@@ -728,6 +802,38 @@ mod tests {
         let y = s.to_yaml();
         assert_eq!(y["zone"]["enabled"], Value::Bool(true));
         assert_eq!(y["max_speed"], Value::from(0.26));
+    }
+
+    #[test]
+    fn open_mode_types_and_origins() {
+        let text = "gate:\n  ros__parameters:\n    polygons: [stop_zone]\n    stop_zone:\n      min_points: 4\n      points: [0.1, 0.2, 1]\n";
+        let dir = tempfile::tempdir().expect("tmp");
+        let f = dir.path().join("g.yaml");
+        std::fs::write(&f, text).expect("write");
+        let args = RosArgs::parse(["--ros-args", "--params-file", f.to_str().expect("utf8")])
+            .expect("args");
+        let s = ParamStore::load_open(vec![], &args, "/gate").expect("open");
+        assert_eq!(
+            s.get("polygons"),
+            Some(&ParamValue::StringArray(vec!["stop_zone".into()]))
+        );
+        assert_eq!(
+            s.get("stop_zone.points"),
+            Some(&ParamValue::DoubleArray(vec![0.1, 0.2, 1.0]))
+        );
+        assert_eq!(
+            s.origin("stop_zone.min_points"),
+            Some(&Origin::File(f.clone(), 5))
+        );
+        assert_eq!(s.origin("stop_zone"), Some(&Origin::File(f.clone(), 5)));
+        let e = s
+            .error_at("stop_zone.min_points", "must be >= 1")
+            .to_string();
+        assert!(
+            e.ends_with("g.yaml:5: parameter `stop_zone.min_points`: must be >= 1"),
+            "{e}"
+        );
+        assert_eq!(s.to_yaml()["stop_zone"]["min_points"], Value::from(4));
     }
 
     proptest::proptest! {

@@ -79,6 +79,27 @@ fn rclpy_graph_remap_params_rosout_and_sigterm_zero() {
 }
 
 #[test]
+fn use_sim_time_follows_clock() {
+    let (Some(py), Some(())) = (python(), netns_ok()) else {
+        return;
+    };
+    let out = run_ok(
+        &s(&[
+            &py.display().to_string(),
+            &oracle("node_rclpy.py"),
+            "simtime",
+            &peer(),
+            "interop",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+        ]),
+        &[],
+    );
+    assert!(out.contains("ok simtime"));
+}
+
+#[test]
 fn domain_42_both_sides_connects() {
     let (Some(py), Some(())) = (python(), netns_ok()) else {
         return;

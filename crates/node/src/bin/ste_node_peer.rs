@@ -4,11 +4,13 @@
 //! - `ste_node_peer interop [--ros-args ...]`: a node `ste_peer` whose core ([`EchoCore`]) is run
 //!   by the [`Driver`]. Every message on `py2rs/<kind>` is printed as `RECV <kind> <json>`;
 //!   stdin lines `PUB <kind> <json>` publish on `rs2py/<kind>`, `LOG <text>` logs at info (so it
-//!   reaches `/rosout`), `STAT` prints `STAT <malformed count> <params json>`. Prints `READY`
+//!   reaches `/rosout`), `STAT` prints `STAT <malformed count> <params json>`, `NOW` prints the
+//!   core's `now` (ns; `/clock` under `use_sim_time`). Prints `READY`
 //!   once started. On SIGINT/SIGTERM it publishes a zero Twist on `cmd_vel` and prints `ZERO`.
 //! - `ste_node_peer shm-send <service> <n> <period_ms>`: sends `n` [`Heartbeat`]s then idles.
 //! - `ste_node_peer bench-echo`: echoes `ping` (Twist) to `pong` (latency benchmark).
-//! - `ste_node_peer bench-ping <n>` / `bench-flood <kind> <n>`: latency / throughput probes.
+//! - `ste_node_peer bench-ping <n>`, `bench-flood <scan|image> <secs>`, `bench-sink <scan|image>`:
+//!   latency / throughput probes (see `tests/oracles/node_bench.py`).
 
 use std::io::{BufRead, Write};
 use std::time::Duration;
@@ -76,7 +78,7 @@ struct EchoCore {
 impl Core for EchoCore {
     type Input = In;
     type Output = Out;
-    fn handle(&mut self, _now: i64, input: In) -> Out {
+    fn handle(&mut self, now: i64, input: In) -> Out {
         match input {
             In::Recv(kind, json) => Out::Print(format!("RECV {kind} {json}")),
             In::Tick => {
@@ -92,6 +94,7 @@ impl Core for EchoCore {
                     },
                     "LOG" => Out::Log(rest.into()),
                     "STAT" => Out::Stat,
+                    "NOW" => Out::Print(format!("NOW {now}")),
                     "QUIT" => Out::Quit,
                     _ => Out::Print(format!("ERR unknown command {cmd}")),
                 }
@@ -260,6 +263,7 @@ fn main() -> Result<()> {
         Some("bench-echo") => bench::echo(args),
         Some("bench-ping") => bench::ping(args),
         Some("bench-flood") => bench::flood(args),
+        Some("bench-sink") => bench::sink(args),
         other => bail!(
             "usage: ste_node_peer interop|shm-send|bench-echo|bench-ping|bench-flood (got {other:?})"
         ),
@@ -272,15 +276,198 @@ fn main() -> Result<()> {
 }
 
 mod bench {
+    //! Latency and throughput probes (run in release, inside a network namespace).
+    #![allow(clippy::disallowed_methods)] // a benchmark measures wall time
+
+    use std::time::Instant;
+
+    use futures::FutureExt;
+
     use super::*;
 
+    fn arg<T: std::str::FromStr>(args: &RosArgs, i: usize, default: T) -> T {
+        args.program
+            .get(i)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(default)
+    }
+
+    /// Echo every `ping` Twist back on `pong`.
     pub fn echo(args: RosArgs) -> Result<()> {
-        bail!("bench-echo: not built yet {:?}", args.program)
+        let mut node = RosNode::new("bench_echo", "/", vec![], args)?;
+        let sub = node.subscription::<Twist>("ping", QosPreset::Commands)?;
+        let publ = node.publisher::<Twist>("pong", QosPreset::Commands)?;
+        node.start()?;
+        println!("READY");
+        let _ = std::io::stdout().flush();
+        smol::block_on(async {
+            loop {
+                let m = sub.next().await;
+                let _ = publ.publish(m);
+            }
+        })
     }
+
+    /// Send `n` pings one at a time, print `RTT p50_us p99_us mean_us n`.
     pub fn ping(args: RosArgs) -> Result<()> {
-        bail!("bench-ping: not built yet {:?}", args.program)
+        let n: usize = arg(&args, 1, 2000);
+        let mut node = RosNode::new("bench_ping", "/", vec![], args)?;
+        let publ = node.publisher::<Twist>("ping", QosPreset::Commands)?;
+        let sub = node.subscription::<Twist>("pong", QosPreset::Commands)?;
+        node.start()?;
+        let t0 = Instant::now();
+        while publ.subscription_count(&node) == 0 {
+            std::thread::sleep(Duration::from_millis(10));
+            if t0.elapsed() > Duration::from_secs(20) {
+                bail!("no echo peer matched");
+            }
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        let mut rtts = Vec::with_capacity(n);
+        let warm = 100;
+        for seq in 0..(n + warm) {
+            let mut m = Twist::default();
+            m.linear.x = seq as f64;
+            let t = Instant::now();
+            publ.publish(m)?;
+            let got = smol::block_on(async {
+                loop {
+                    futures::select! {
+                        r = sub.next().fuse() => if r.linear.x == seq as f64 { return true },
+                        _ = smol::Timer::after(Duration::from_secs(1)).fuse() => return false,
+                    }
+                }
+            });
+            let dt = t.elapsed();
+            if got && seq >= warm {
+                rtts.push(dt.as_secs_f64() * 1e6);
+            }
+        }
+        rtts.sort_by(f64::total_cmp);
+        if rtts.is_empty() {
+            bail!("no pong received");
+        }
+        let q = |p: f64| rtts[((rtts.len() - 1) as f64 * p).round() as usize];
+        let mean = rtts.iter().sum::<f64>() / rtts.len() as f64;
+        println!(
+            "RTT {:.1} {:.1} {:.1} {}",
+            q(0.5),
+            q(0.99),
+            mean,
+            rtts.len()
+        );
+        Ok(())
     }
+
+    fn scan() -> LaserScan {
+        LaserScan {
+            angle_min: -1.85,
+            angle_max: 1.85,
+            angle_increment: 3.7 / 720.0,
+            range_min: 0.01,
+            range_max: 64.0,
+            ranges: (0..720).map(|i| 1.0 + i as f32 * 0.01).collect(),
+            intensities: vec![1.0; 720],
+            ..Default::default()
+        }
+    }
+
+    fn image() -> Image {
+        Image {
+            height: 480,
+            width: 640,
+            encoding: "rgb8".into(),
+            step: 640 * 3,
+            data: (0..640 * 480 * 3).map(|i| (i % 251) as u8).collect(),
+            ..Default::default()
+        }
+    }
+
+    /// Publish `kind` (scan|image) for `secs` at `rate` Hz (0: as fast as possible); print `SENT n`.
     pub fn flood(args: RosArgs) -> Result<()> {
-        bail!("bench-flood: not built yet {:?}", args.program)
+        let kind: String = arg(&args, 1, "scan".to_string());
+        let secs: f64 = arg(&args, 2, 3.0);
+        let rate: f64 = arg(&args, 3, 0.0);
+        let mut node = RosNode::new("bench_flood", "/", vec![], args)?;
+        let t0 = Instant::now();
+        let mut sent = 0u64;
+        macro_rules! go {
+            ($t:ty, $topic:literal, $q:ident, $make:expr) => {{
+                let p = node.publisher::<$t>($topic, QosPreset::$q)?;
+                node.start()?;
+                while p.subscription_count(&node) == 0 && t0.elapsed() < Duration::from_secs(20) {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                std::thread::sleep(Duration::from_millis(500));
+                let m = $make;
+                let start = Instant::now();
+                while start.elapsed().as_secs_f64() < secs {
+                    p.publish(m.clone())?;
+                    sent += 1;
+                    if rate > 0.0 {
+                        let next = Duration::from_secs_f64(sent as f64 / rate);
+                        if let Some(d) = next.checked_sub(start.elapsed()) {
+                            std::thread::sleep(d);
+                        }
+                    }
+                }
+            }};
+        }
+        match kind.as_str() {
+            "scan" => go!(LaserScan, "bench_scan", SensorData, scan()),
+            _ => go!(Image, "bench_image", Commands, image()),
+        }
+        println!("SENT {sent}");
+        let _ = std::io::stdout().flush();
+        std::thread::sleep(Duration::from_millis(500));
+        Ok(())
+    }
+
+    /// Count `kind` messages; after `secs` of silence following the first, print
+    /// `RATE msgs_per_s mb_per_s count`.
+    pub fn sink(args: RosArgs) -> Result<()> {
+        let kind: String = arg(&args, 1, "scan".to_string());
+        let mut node = RosNode::new("bench_sink", "/", vec![], args)?;
+        macro_rules! go {
+            ($t:ty, $topic:literal, $q:ident, $size:expr) => {{
+                let s = node.subscription::<$t>($topic, QosPreset::$q)?;
+                node.start()?;
+                println!("READY");
+                let _ = std::io::stdout().flush();
+                let mut first: Option<Instant> = None;
+                let mut last = Instant::now();
+                let mut n = 0u64;
+                let mut bytes = 0u64;
+                smol::block_on(async {
+                    loop {
+                        let idle = if first.is_some() { 1 } else { 60 };
+                        futures::select! {
+                            m = s.next().fuse() => {
+                                let now = Instant::now();
+                                if first.is_none() { first = Some(now); }
+                                last = now; n += 1; let size = $size; bytes += size(&m) as u64;
+                            }
+                            _ = smol::Timer::after(Duration::from_secs(idle)).fuse() => break,
+                        }
+                    }
+                });
+                let dt = first.map_or(0.0, |f| (last - f).as_secs_f64()).max(1e-9);
+                println!(
+                    "RATE {:.1} {:.2} {}",
+                    (n.saturating_sub(1)) as f64 / dt,
+                    bytes as f64 / dt / 1e6,
+                    n
+                );
+            }};
+        }
+        match kind.as_str() {
+            "scan" => go!(LaserScan, "bench_scan", SensorData, |m: &LaserScan| m
+                .ranges
+                .len()
+                * 8
+                + 64),
+            _ => go!(Image, "bench_image", Commands, |m: &Image| m.data.len()),
+        }
+        Ok(())
     }
 }
