@@ -293,10 +293,12 @@ mod tests {
 
     #[test]
     fn writes_non_finite_floats_and_ros_names() {
-        let mut s = crate::sensor_msgs::LaserScan::default();
-        s.angle_min = f32::NAN;
-        s.angle_max = 0.1;
-        s.ranges = vec![f32::INFINITY, f32::NEG_INFINITY, -0.0];
+        let mut s = crate::sensor_msgs::LaserScan {
+            angle_min: f32::NAN,
+            angle_max: 0.1,
+            ranges: vec![f32::INFINITY, f32::NEG_INFINITY, -0.0],
+            ..Default::default()
+        };
         s.header.frame_id = "l\"é".into();
         let t = to_json_text(&s).unwrap();
         assert!(t.contains("\"angle_min\": NaN"), "{t}");
