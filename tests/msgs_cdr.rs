@@ -47,7 +47,11 @@ impl Oracle {
             .expect("start msgs_cdr_oracle.py");
         let stdin = child.stdin.take();
         let stdout = BufReader::new(child.stdout.take().expect("piped stdout"));
-        Some(Self { child, stdin, stdout })
+        Some(Self {
+            child,
+            stdin,
+            stdout,
+        })
     }
 
     /// Sends `requests` (one JSON object per line) and returns one response per request.
@@ -99,14 +103,22 @@ fn assert_all_ok(requests: &[String], responses: &[serde_json::Value]) {
         .filter(|(_, r)| r["ok"] != serde_json::Value::Bool(true))
         .map(|(q, r)| format!("{}\n  request: {}", r["error"], &q[..q.len().min(600)]))
         .collect();
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 fn decode_requests<T: RosMessage>(out: &mut Vec<String>) {
     for seed in 0..CASES {
         let v: T = random_message(seed ^ 0x5eed_0000);
         let expected = to_json_text(&v).expect("messages write as JSON text");
-        let extra = format!(", \"cdr\": \"{}\", \"expected\": {expected}", hex(&to_cdr(&v)));
+        let extra = format!(
+            ", \"cdr\": \"{}\", \"expected\": {expected}",
+            hex(&to_cdr(&v))
+        );
         out.push(req("decode", T::ROS_TYPE, &extra));
     }
 }
@@ -125,7 +137,9 @@ macro_rules! all_decode_requests {
 fn msgs_ours_decode_in_rosbags_to_the_same_values() {
     let requests = ste_msgs::for_each_message_type!(all_decode_requests);
     assert!(requests.len() >= 44 * CASES as usize);
-    let Some(responses) = oracle(&requests) else { return };
+    let Some(responses) = oracle(&requests) else {
+        return;
+    };
     assert_all_ok(&requests, &responses);
 }
 
@@ -137,8 +151,9 @@ fn check_generated<T: RosMessage>(cdrs: &[serde_json::Value], checks: &mut Vec<S
         for pad in 0..=3usize {
             let mut padded = bytes.clone();
             padded.extend(std::iter::repeat_n(0u8, pad));
-            let v: T = from_cdr(&padded)
-                .unwrap_or_else(|e| panic!("{} #{i} (+{pad} pad): {e}\n{}", T::ROS_TYPE, hex(&bytes)));
+            let v: T = from_cdr(&padded).unwrap_or_else(|e| {
+                panic!("{} #{i} (+{pad} pad): {e}\n{}", T::ROS_TYPE, hex(&bytes))
+            });
             assert_eq!(
                 hex(&to_cdr(&v)),
                 hex(&bytes),
@@ -147,7 +162,11 @@ fn check_generated<T: RosMessage>(cdrs: &[serde_json::Value], checks: &mut Vec<S
             );
             if pad == 0 {
                 let value = to_json_text(&v).expect("messages write as JSON text");
-                checks.push(req("check", T::ROS_TYPE, &format!(", \"index\": {i}, \"value\": {value}")));
+                checks.push(req(
+                    "check",
+                    T::ROS_TYPE,
+                    &format!(", \"index\": {i}, \"value\": {value}"),
+                ));
             }
         }
     }
@@ -182,7 +201,9 @@ macro_rules! all_check {
 #[test]
 fn msgs_rosbags_bytes_decode_into_ours_and_reserialize_identically() {
     let gens = ste_msgs::for_each_message_type!(all_generate);
-    let Some(mut oracle) = Oracle::start() else { return };
+    let Some(mut oracle) = Oracle::start() else {
+        return;
+    };
     let generated = oracle.batch(&gens);
     let checks = (ste_msgs::for_each_message_type!(all_check))(&generated);
     assert!(checks.len() >= 44 * CASES as usize);
@@ -207,7 +228,9 @@ macro_rules! all_schema_and_hash {
 #[test]
 fn msgs_schemas_register_in_rosbags_with_the_same_layout() {
     let requests = ste_msgs::for_each_message_type!(all_schema_and_hash);
-    let Some(responses) = oracle(&requests) else { return };
+    let Some(responses) = oracle(&requests) else {
+        return;
+    };
     assert_all_ok(&requests, &responses);
     // Marker's schema must bring all of its dependencies.
     let marker = responses
@@ -216,8 +239,17 @@ fn msgs_schemas_register_in_rosbags_with_the_same_layout() {
         .find(|(_, q)| q.contains("visualization_msgs/msg/Marker\""))
         .map(|(r, _)| r["types"].clone())
         .expect("Marker was asked");
-    for dep in ["sensor_msgs/msg/CompressedImage", "visualization_msgs/msg/MeshFile", "builtin_interfaces/msg/Duration"] {
-        assert!(marker.as_array().is_some_and(|a| a.iter().any(|t| t == dep)), "{dep} in {marker}");
+    for dep in [
+        "sensor_msgs/msg/CompressedImage",
+        "visualization_msgs/msg/MeshFile",
+        "builtin_interfaces/msg/Duration",
+    ] {
+        assert!(
+            marker
+                .as_array()
+                .is_some_and(|a| a.iter().any(|t| t == dep)),
+            "{dep} in {marker}"
+        );
     }
 }
 
@@ -231,7 +263,9 @@ macro_rules! all_hashes {
 fn msgs_type_hashes_equal_rosbags() {
     let ours: Vec<(&str, String)> = ste_msgs::for_each_message_type!(all_hashes);
     let requests: Vec<String> = ours.iter().map(|(t, _)| req("hash", t, "")).collect();
-    let Some(responses) = oracle(&requests) else { return };
+    let Some(responses) = oracle(&requests) else {
+        return;
+    };
     let mut bad = Vec::new();
     for ((ty, hash), resp) in ours.iter().zip(&responses) {
         if resp["hash"] != serde_json::Value::String(hash.clone()) {
