@@ -276,3 +276,62 @@ fn msgs_type_hashes_equal_rosbags() {
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
+
+/// Schemas that a real rosbag2 wrote into the shared bags, for types whose `.msg` texts in that
+/// ROS distribution equal our Humble files. The nav2 bag (metadata v9, current rosbag2) must match
+/// byte for byte (text, sorted depth-first dependency order, delimiters, the blank line before each
+/// delimiter). The talker bag was written by an older `rosbag2_storage_mcap` that put no blank
+/// line between a definition and the next delimiter; it must match after that one normalization.
+#[test]
+fn msgs_schemas_equal_what_rosbag2_recorded() {
+    let Some(shared) = support::shared_dir() else {
+        return;
+    };
+    let cases = [
+        (
+            "bags/real/nav2_cm_moving_obstacle/mcap/_tmp_cm_bag_0.mcap",
+            "geometry_msgs/msg/Twist",
+            false,
+        ),
+        (
+            "bags/real/rosbag2_test_resources/rosbag2_py/test/resources/mcap/talker/talker.mcap",
+            "rcl_interfaces/msg/Log",
+            true,
+        ),
+        (
+            "bags/real/rosbag2_test_resources/rosbag2_py/test/resources/mcap/talker/talker.mcap",
+            "std_msgs/msg/String",
+            true,
+        ),
+    ];
+    let requests: Vec<String> = cases
+        .iter()
+        .map(|(path, _, _)| {
+            let p = serde_json::to_string(&shared.join(path).display().to_string()).expect("path");
+            format!("{{\"op\": \"mcap_schemas\", \"path\": {p}}}")
+        })
+        .collect();
+    let Some(responses) = oracle(&requests) else {
+        return;
+    };
+    for ((path, ty, old_recorder), resp) in cases.iter().zip(&responses) {
+        let schemas = resp["schemas"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{path}: {resp}"));
+        let recorded = schemas
+            .iter()
+            .find(|s| s["name"] == *ty)
+            .unwrap_or_else(|| panic!("{path} has no schema {ty}"));
+        assert_eq!(recorded["encoding"], "ros2msg", "{path}");
+        let delimiter = format!("\n{}\nMSG: ", "=".repeat(80));
+        let mut ours = ste_msgs::schema(ty).expect("known type");
+        if *old_recorder {
+            ours = ours.replace(&format!("\n{delimiter}"), &delimiter);
+        }
+        assert_eq!(
+            recorded["data"].as_str(),
+            Some(ours.as_str()),
+            "{ty}: our schema differs from the one rosbag2 wrote into {path}"
+        );
+    }
+}

@@ -15,6 +15,8 @@ JSON here is Python's dialect: NaN, Infinity and -Infinity are literals. Request
   strings) serialized by rosbags. The values are kept under their index. -> {cdrs: [hex, ...]}
 - `check` {type, index, value}: compare our decoding of generated instance `index` with it. -> {ok, error?}
 - `hash` {type}: rosbags' `hash_rihs01`. -> {hash}
+- `mcap_schemas` {path}: the schemas (name, encoding, text) an MCAP file holds, read with `mcap`.
+  -> {schemas: [{name, encoding, data}]}
 - `schema` {type, schema}: register our ros2msg schema text with `get_types_from_msg` and compare
   every type it defines with the reference field layout. -> {ok, error?, types: [...]}
 
@@ -203,6 +205,18 @@ def main():
             elif op == 'check':
                 compare_struct(store, typ, generated[(typ, req['index'])], req['value'], typ)
                 resp = {'ok': True}
+            elif op == 'mcap_schemas':
+                from mcap.reader import make_reader
+
+                with open(req['path'], 'rb') as f:
+                    summary = make_reader(f).get_summary()
+                schemas = [] if summary is None else summary.schemas.values()
+                resp = {
+                    'schemas': [
+                        {'name': s.name, 'encoding': s.encoding, 'data': s.data.decode()}
+                        for s in schemas
+                    ]
+                }
             elif op == 'hash':
                 resp = {'hash': store.hash_rihs01(typ)}
             elif op == 'schema':
