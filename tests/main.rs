@@ -9,3 +9,4 @@ mod bag_conformance;
 mod bag_roundtrip;
 mod infer_minilm;
 mod msgs_cdr;
+mod bag_tool;
