@@ -8,8 +8,13 @@
 //!   name, type, serialization format, count, offered [`QosProfile`]s, type hash, the
 //!   [`Definition`] text). [`Bag::messages`] iterates [`BagMessage`]s (topic, log time, publish
 //!   time when stored, raw CDR bytes) in log-time order, filtered by a [`Filter`] (topics,
-//!   `[start_ns, end_ns)`). MCAP files with a summary are read through their chunk indexes
-//!   (`mcap::sans_io::IndexedReader`); files without one are scanned record by record.
+//!   `[start_ns, end_ns)`). MCAP files with a usable summary are read through it: the summary
+//!   comes from `mcap::sans_io::SummaryReader`, and the chunks its chunk indexes select (time
+//!   range, channels) are loaded in start-time order and merged through a heap into log-time
+//!   order. Files without one are scanned record by record (and sorted if out of order).
+//!   Every MCAP record is bounds-checked before `mcap::parse_record` sees it (a fuzz finding:
+//!   mcap 0.26 reserves declared string lengths first). sqlite3 rows stream from a reader
+//!   thread ordered by `(timestamp, id)`.
 //!   [`Bag::decode`] decodes with the schema from the bag (or, for old `.db3` bags without
 //!   definitions, from ste-msgs' known types by name, also names without `/msg/`);
 //!   [`Bag::decode_typed`] decodes into a ste-msgs struct.

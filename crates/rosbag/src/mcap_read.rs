@@ -7,9 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mcap::records::Record;
-use mcap::sans_io::{
-    IndexedReadEvent, IndexedReader, IndexedReaderOptions, SummaryReadEvent, SummaryReader,
-};
+use mcap::sans_io::{SummaryReadEvent, SummaryReader};
 
 use crate::error::{Error, Place, RecordRef, Result};
 
@@ -54,6 +52,104 @@ fn mcap_err(place: Place, cause: impl Into<String>) -> Error {
         place,
         cause: cause.into(),
     }
+}
+
+#[derive(Clone, Copy)]
+enum Tok {
+    Fixed(usize),
+    Str,
+    Bytes32,
+    Bytes64,
+}
+
+/// Check that every length prefix of a record body stays inside the body, before handing it
+/// to `mcap::parse_record` (mcap 0.26 reserves a declared string length before checking it:
+/// found by the `mcap_read` fuzz target as a 4 GB allocation; see FUZZING.md).
+pub(crate) fn validate_record(op: u8, body: &[u8]) -> std::result::Result<(), String> {
+    use Tok::*;
+    let layout: &[Tok] = match op {
+        0x01 => &[Str, Str],
+        0x02 => &[Fixed(20)],
+        0x03 => &[Fixed(2), Str, Str, Bytes32],
+        0x04 => &[Fixed(4), Str, Str, Bytes32],
+        0x05 => &[Fixed(22)],
+        0x06 => &[Fixed(28), Str, Bytes64],
+        0x07 => &[Fixed(2), Bytes32],
+        0x08 => &[Fixed(32), Bytes32, Fixed(8), Str, Fixed(16)],
+        0x09 => &[Fixed(16), Str, Str, Bytes64, Fixed(4)],
+        0x0A => &[Fixed(40), Str, Str],
+        0x0B => &[Fixed(42), Bytes32],
+        0x0C => &[Str, Bytes32],
+        0x0D => &[Fixed(16), Str],
+        0x0E => &[Fixed(17)],
+        0x0F => &[Fixed(4)],
+        _ => return Ok(()),
+    };
+    let mut pos = 0usize;
+    let need = |pos: usize, n: u64, what: &str| -> std::result::Result<usize, String> {
+        let left = (body.len() - pos) as u64;
+        if n > left {
+            Err(format!(
+                "{what} of {n} bytes at body offset {pos} exceeds the {left} bytes left in the record"
+            ))
+        } else {
+            Ok(pos + n as usize)
+        }
+    };
+    for t in layout {
+        pos = match *t {
+            Fixed(n) => need(pos, n as u64, "fixed fields")?,
+            Str | Bytes32 => {
+                let p = need(pos, 4, "length prefix")?;
+                let n = u32::from_le_bytes(body[pos..p].try_into().unwrap_or([0; 4]));
+                need(
+                    p,
+                    u64::from(n),
+                    if matches!(t, Str) {
+                        "string"
+                    } else {
+                        "byte array"
+                    },
+                )?
+            }
+            Bytes64 => {
+                let p = need(pos, 8, "length prefix")?;
+                let n = u64::from_le_bytes(body[pos..p].try_into().unwrap_or([0; 8]));
+                need(p, n, "data")?
+            }
+        };
+    }
+    // maps (Channel / Metadata metadata) hold strings inside their byte length
+    if matches!(op, 0x04 | 0x0C) {
+        let start = match op {
+            0x04 => {
+                let mut p = 4;
+                for _ in 0..2 {
+                    let n =
+                        u32::from_le_bytes(body[p..p + 4].try_into().unwrap_or([0; 4])) as usize;
+                    p += 4 + n;
+                }
+                p
+            }
+            _ => 4 + u32::from_le_bytes(body[0..4].try_into().unwrap_or([0; 4])) as usize,
+        };
+        let len = u32::from_le_bytes(body[start..start + 4].try_into().unwrap_or([0; 4])) as usize;
+        let map = &body[start + 4..start + 4 + len];
+        let mut q = 0usize;
+        while q < map.len() {
+            if map.len() - q < 4 {
+                return Err(format!("map entry length cut off at map offset {q}"));
+            }
+            let n = u32::from_le_bytes(map[q..q + 4].try_into().unwrap_or([0; 4])) as usize;
+            if n > map.len() - q - 4 {
+                return Err(format!(
+                    "map string of {n} bytes at map offset {q} exceeds the map"
+                ));
+            }
+            q += 4 + n;
+        }
+    }
+    Ok(())
 }
 
 /// A schema record.
@@ -155,7 +251,8 @@ impl Scanner {
         Place::mcap(&self.path, offset, opcode)
     }
 
-    fn parse(&self, op: u8, body: &[u8], place: &Place) -> Result<ScanRec> {
+    fn parse(op: u8, body: &[u8], place: &Place) -> Result<ScanRec> {
+        validate_record(op, body).map_err(|c| mcap_err(place.clone(), c))?;
         let rec = mcap::parse_record(op, body)
             .map_err(|e| mcap_err(place.clone(), format!("cannot parse record: {e}")))?;
         Ok(match rec {
@@ -192,7 +289,8 @@ impl Scanner {
         })
     }
 
-    fn decompress(&self, place: &Place, body: &[u8]) -> Result<Vec<u8>> {
+    fn decompress(place: &Place, body: &[u8]) -> Result<Vec<u8>> {
+        validate_record(0x06, body).map_err(|c| mcap_err(place.clone(), c))?;
         let Record::Chunk { header, data } = mcap::parse_record(0x06, body)
             .map_err(|e| mcap_err(place.clone(), format!("cannot parse chunk: {e}")))?
         else {
@@ -298,7 +396,7 @@ impl Scanner {
                             format!("opcode {op:#04x} is not allowed inside a chunk"),
                         ));
                     }
-                    return self.parse(op, &body, &place).map(Some);
+                    return Scanner::parse(op, &body, &place).map(Some);
                 }
                 self.chunk = None;
             }
@@ -375,11 +473,11 @@ impl Scanner {
                     Ok(ScanRec::Other)
                 }
                 0x06 => {
-                    let data = self.decompress(&place, &body)?;
+                    let data = Scanner::decompress(&place, &body)?;
                     self.chunk = Some((at, data, 0));
                     Ok(ScanRec::Other)
                 }
-                _ => self.parse(op, &body, &place),
+                _ => Scanner::parse(op, &body, &place),
             };
             self.body = body;
             return r.map(Some);
@@ -387,8 +485,59 @@ impl Scanner {
     }
 }
 
+/// Walk the summary section (from the footer's `summary_start`) and validate every record, so
+/// that mcap's summary reader only sees well-formed length prefixes.
+fn validate_summary(path: &Path, rd: &mut dyn ReadSeek, len: u64) -> Result<()> {
+    if len < 8 + 37 {
+        return Ok(()); // too short for a footer: the summary reader reports it
+    }
+    let footer_at = len - 8 - 29;
+    rd.seek(SeekFrom::Start(footer_at))
+        .map_err(|e| io_err(path, e))?;
+    let mut f = [0u8; 29];
+    rd.read_exact(&mut f).map_err(|e| io_err(path, e))?;
+    if f[0] != 0x02 {
+        return Ok(());
+    }
+    let summary_start = u64::from_le_bytes(f[9..17].try_into().unwrap_or([0; 8]));
+    if summary_start == 0 {
+        return Ok(());
+    }
+    if summary_start < 8 || summary_start > footer_at {
+        return Err(mcap_err(
+            Place::mcap(path, footer_at, Some(0x02)),
+            format!("footer summary_start {summary_start} outside the file"),
+        ));
+    }
+    rd.seek(SeekFrom::Start(summary_start))
+        .map_err(|e| io_err(path, e))?;
+    let mut sec = vec![0u8; (footer_at - summary_start) as usize];
+    rd.read_exact(&mut sec).map_err(|e| io_err(path, e))?;
+    let mut at = 0usize;
+    while at < sec.len() {
+        let place = Place::mcap(path, summary_start + at as u64, sec.get(at).copied());
+        if sec.len() - at < 9 {
+            return Err(mcap_err(place, "summary record header cut off"));
+        }
+        let op = sec[at];
+        let n = u64::from_le_bytes(sec[at + 1..at + 9].try_into().unwrap_or([0; 8]));
+        if n > (sec.len() - at - 9) as u64 {
+            return Err(mcap_err(
+                place,
+                format!("summary record declares {n} bytes, the summary section ends first"),
+            ));
+        }
+        let body = &sec[at + 9..at + 9 + n as usize];
+        validate_record(op, body).map_err(|c| mcap_err(place, c))?;
+        at += 9 + n as usize;
+    }
+    Ok(())
+}
+
 fn read_summary(path: &Path, src: &Source) -> Result<Option<mcap::Summary>> {
     let (mut rd, len) = src.open(path)?;
+    validate_summary(path, &mut *rd, len)?;
+    rd.seek(SeekFrom::Start(0)).map_err(|e| io_err(path, e))?;
     let mut reader = SummaryReader::new_with_options(
         mcap::sans_io::SummaryReaderOptions::default().with_file_size(len),
     );
@@ -502,7 +651,7 @@ impl McapFile {
                         "metadata index does not point at a Metadata record",
                     ));
                 }
-                if let ScanRec::Metadata(n, m) = scanner.parse(0x0C, &buf[9..], &place)? {
+                if let ScanRec::Metadata(n, m) = Scanner::parse(0x0C, &buf[9..], &place)? {
                     f.metadata.push((n, m));
                 }
             }
@@ -575,29 +724,30 @@ impl McapFile {
             channels.contains(&c) && start.is_none_or(|s| t >= s) && end.is_none_or(|e| t < e)
         };
         if let Some(summary) = &self.summary {
-            let topics: Vec<String> = channels
+            let mut chunks: Vec<mcap::records::ChunkIndex> = summary
+                .chunk_indexes
                 .iter()
-                .filter_map(|c| self.channels.get(c).map(|ch| ch.topic.clone()))
+                .filter(|c| start.is_none_or(|s| c.message_end_time >= s))
+                .filter(|c| end.is_none_or(|e| c.message_start_time < e))
+                .filter(|c| {
+                    c.message_index_offsets.is_empty()
+                        || c.message_index_offsets.keys().any(|k| channels.contains(k))
+                })
+                .cloned()
                 .collect();
-            let mut opts = IndexedReaderOptions::new().include_topics(topics);
-            if let Some(s) = start {
-                opts = opts.starting_at(s);
-            }
-            if let Some(e) = end {
-                opts = opts.ending_before(e);
-            }
-            let reader = IndexedReader::new_with_options(summary, opts)
-                .map_err(|e| mcap_err(Place::file(&self.path), format!("index: {e}")))?;
+            chunks.sort_by_key(|c| (c.message_start_time, c.chunk_start_offset));
             let (rd, len) = self.src.open(&self.path)?;
-            let chans: Vec<u16> = channels.to_vec();
             return Ok(Box::new(Indexed {
                 path: self.path.clone(),
                 rd,
                 len,
-                reader,
-                buf: Vec::new(),
-                chunk_at: 0,
-                chans,
+                chunks,
+                next_chunk: 0,
+                heap: std::collections::BinaryHeap::new(),
+                order: 0,
+                chans: channels.to_vec(),
+                start,
+                end,
                 failed: false,
             }));
         }
@@ -636,15 +786,114 @@ impl McapFile {
     }
 }
 
+/// A message waiting in the indexed reader's merge heap, ordered by (log time, load order).
+struct Pending(RawMcapMessage, u64);
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Self) -> bool {
+        (self.0.log_time, self.1) == (o.0.log_time, o.1)
+    }
+}
+impl Eq for Pending {}
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Pending {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        // reversed: BinaryHeap is a max-heap
+        (o.0.log_time, o.1).cmp(&(self.0.log_time, self.1))
+    }
+}
+
+/// Indexed reading: chunks chosen from the summary's chunk indexes (time range, channels),
+/// loaded in message-start-time order and merged through a heap, so messages come out in
+/// log-time order even when chunks overlap. Every record is validated before parsing.
 struct Indexed {
     path: PathBuf,
     rd: Box<dyn ReadSeek>,
     len: u64,
-    reader: IndexedReader,
-    buf: Vec<u8>,
-    chunk_at: u64,
+    chunks: Vec<mcap::records::ChunkIndex>,
+    next_chunk: usize,
+    heap: std::collections::BinaryHeap<Pending>,
+    order: u64,
     chans: Vec<u16>,
+    start: Option<u64>,
+    end: Option<u64>,
     failed: bool,
+}
+
+impl Indexed {
+    fn load_chunk(&mut self, ci: &mcap::records::ChunkIndex) -> Result<()> {
+        let at = ci.chunk_start_offset;
+        let place = Place::mcap(&self.path, at, Some(0x06));
+        if ci.chunk_length < 9 || at.saturating_add(ci.chunk_length) > self.len {
+            return Err(mcap_err(place, "chunk index points outside the file"));
+        }
+        self.rd
+            .seek(SeekFrom::Start(at))
+            .map_err(|e| io_err(&self.path, e))?;
+        let mut rec = vec![0u8; ci.chunk_length as usize];
+        self.rd
+            .read_exact(&mut rec)
+            .map_err(|e| io_err(&self.path, e))?;
+        let n = u64::from_le_bytes(rec[1..9].try_into().unwrap_or([0; 8]));
+        if rec[0] != 0x06 || n != ci.chunk_length - 9 {
+            return Err(mcap_err(
+                place,
+                "chunk index does not point at a chunk record of its length",
+            ));
+        }
+        let data = Scanner::decompress(&place, &rec[9..])?;
+        let mut ipos = 0usize;
+        while ipos < data.len() {
+            let left = data.len() - ipos;
+            let mk = |op: Option<u8>| Place {
+                file: Some(self.path.clone()),
+                record: Some(RecordRef::Mcap {
+                    offset: at,
+                    opcode: op,
+                    in_chunk: Some(ipos as u64),
+                }),
+            };
+            if left < 9 {
+                return Err(mcap_err(
+                    mk(None),
+                    "record header cut off at the end of the chunk",
+                ));
+            }
+            let op = data[ipos];
+            let rlen = u64::from_le_bytes(data[ipos + 1..ipos + 9].try_into().unwrap_or([0; 8]));
+            if rlen > (left - 9) as u64 {
+                return Err(mcap_err(
+                    mk(Some(op)),
+                    format!(
+                        "record declares {rlen} bytes, only {} left in the chunk",
+                        left - 9
+                    ),
+                ));
+            }
+            let body = &data[ipos + 9..ipos + 9 + rlen as usize];
+            if op == 0x05 {
+                if let ScanRec::Message(m) = Scanner::parse(op, body, &mk(Some(op)))?
+                    && self.chans.contains(&m.channel_id)
+                    && self.start.is_none_or(|s| m.log_time >= s)
+                    && self.end.is_none_or(|e| m.log_time < e)
+                {
+                    self.order += 1;
+                    self.heap.push(Pending(m, self.order));
+                }
+            } else if !matches!(op, 0x03 | 0x04) {
+                return Err(mcap_err(
+                    mk(Some(op)),
+                    format!("opcode {op:#04x} is not allowed inside a chunk"),
+                ));
+            }
+            ipos += 9 + rlen as usize;
+        }
+        Ok(())
+    }
 }
 
 impl Iterator for Indexed {
@@ -653,62 +902,43 @@ impl Iterator for Indexed {
         if self.failed {
             return None;
         }
-        loop {
-            let place = Place::mcap(&self.path, self.chunk_at, Some(0x06));
-            let ev = self.reader.next_event()?;
-            match ev {
-                Ok(IndexedReadEvent::ReadChunkRequest { offset, length }) => {
-                    self.chunk_at = offset;
-                    let r = (|| {
-                        if offset.saturating_add(length as u64) > self.len {
-                            return Err(mcap_err(
-                                place.clone(),
-                                "chunk index points past the end of the file",
-                            ));
-                        }
-                        self.rd
-                            .seek(SeekFrom::Start(offset))
-                            .map_err(|e| io_err(&self.path, e))?;
-                        self.buf.resize(length, 0);
-                        self.rd
-                            .read_exact(&mut self.buf)
-                            .map_err(|e| io_err(&self.path, e))?;
-                        self.reader
-                            .insert_chunk_record_data(offset, &self.buf)
-                            .map_err(|e| {
-                                mcap_err(
-                                    Place::mcap(&self.path, offset, Some(0x06)),
-                                    format!("chunk: {e}"),
-                                )
-                            })
-                    })();
-                    if let Err(e) = r {
-                        self.failed = true;
-                        return Some(Err(e));
-                    }
-                }
-                Ok(IndexedReadEvent::Message { header, data }) => {
-                    if !self.chans.contains(&header.channel_id) {
-                        continue;
-                    }
-                    return Some(Ok(RawMcapMessage {
-                        channel_id: header.channel_id,
-                        sequence: header.sequence,
-                        log_time: header.log_time,
-                        publish_time: header.publish_time,
-                        data: data.to_vec(),
-                        record: RecordRef::Mcap {
-                            offset: self.chunk_at,
-                            opcode: Some(0x06),
-                            in_chunk: None,
-                        },
-                    }));
-                }
-                Err(e) => {
-                    self.failed = true;
-                    return Some(Err(mcap_err(place, format!("indexed read: {e}"))));
-                }
+        while self.next_chunk < self.chunks.len()
+            && self
+                .heap
+                .peek()
+                .is_none_or(|p| self.chunks[self.next_chunk].message_start_time <= p.0.log_time)
+        {
+            let ci = self.chunks[self.next_chunk].clone();
+            self.next_chunk += 1;
+            if let Err(e) = self.load_chunk(&ci) {
+                self.failed = true;
+                return Some(Err(e));
             }
         }
+        self.heap.pop().map(|p| Ok(p.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fuzz finding (mcap_read, see FUZZING.md): a Schema record whose name length prefix is
+    /// ~4 GB made `mcap::parse_record` reserve 4 GB. It is now rejected before parsing.
+    #[test]
+    fn huge_string_prefix_is_rejected_before_parsing() {
+        let bytes = include_bytes!("../fuzz/regressions/mcap_read_oom_853f6686.mcap").to_vec();
+        let e = crate::Bag::from_mcap_bytes("oom.mcap", bytes)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("oom.mcap") && e.contains("exceeds"), "{e}");
+        // and directly
+        let mut body = vec![1, 0];
+        body.extend(u32::MAX.to_le_bytes());
+        let e = validate_record(0x03, &body).unwrap_err();
+        assert!(e.contains("string of 4294967295 bytes"), "{e}");
+        assert!(validate_record(0x05, &[0; 22]).is_ok());
+        assert!(validate_record(0x05, &[0; 21]).is_err());
     }
 }

@@ -301,7 +301,7 @@ impl SqliteFile {
         conn.prepare(&q)
             .map_err(|e| sql_err(&path, "messages", None, e))?;
         let (tx, rx) = std::sync::mpsc::sync_channel::<Result<SqlMessage>>(256);
-        std::thread::Builder::new()
+        let handle = std::thread::Builder::new()
             .name("ste-rosbag-db3".into())
             .spawn(move || {
                 let run = || -> Result<()> {
@@ -371,7 +371,33 @@ impl SqliteFile {
                 place: Place::file(&self.path),
                 source: e,
             })?;
-        Ok(Box::new(rx.into_iter()))
+        Ok(Box::new(Rows {
+            rx: Some(rx),
+            handle: Some(handle),
+        }))
+    }
+}
+
+/// Rows handed over by the reader thread; dropping it stops and joins the thread (found by
+/// the `db3_read` fuzz target: a detached thread outlived the iterator, see FUZZING.md).
+struct Rows {
+    rx: Option<std::sync::mpsc::Receiver<Result<SqlMessage>>>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Iterator for Rows {
+    type Item = Result<SqlMessage>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.rx.as_ref()?.recv().ok()
+    }
+}
+
+impl Drop for Rows {
+    fn drop(&mut self) {
+        drop(self.rx.take()); // the thread's next send fails, so it stops
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
     }
 }
 
