@@ -10,3 +10,4 @@ mod bag_roundtrip;
 mod infer_minilm;
 mod msgs_cdr;
 mod bag_tool;
+mod bag_bad_input;
