@@ -442,6 +442,19 @@ impl CollisionGate {
         }
     }
 
+    /// Age in s of each input's newest data at `now` (∞ when never received), in the order
+    /// `scan`, `cmd_vel_in`, `navigator`, `teleop` (for `GateState.source_names/ages`).
+    pub fn source_ages(&self, now: Time) -> [(&'static str, f64); 4] {
+        let age = |t: Option<Time>| t.map_or(f64::INFINITY, |t| now.secs_since(t));
+        let cmd = |s: CommandSource| age(self.commands[slot(s)].as_ref().map(|c| c.at));
+        [
+            ("scan", age(self.last_scan)),
+            ("cmd_vel_in", cmd(CommandSource::CmdVelIn)),
+            ("navigator", age(self.navigator_seen)),
+            ("teleop", cmd(CommandSource::Teleop)),
+        ]
+    }
+
     /// Handles one input at `now` and returns what to publish.
     pub fn handle(&mut self, now: Time, input: GateInput) -> GateOutputs {
         let mut grid_due = false;

@@ -1,0 +1,17 @@
+//! The `collision_gate` node: glue between the [`ste_gate`] core and its transports.
+//!
+//! Main parts: [`convert`] (ROS messages ↔ the core's plain types, at the edge), [`params_file`]
+//! (the `collision_gate: ros__parameters:` YAML into [`ste_gate::GateParams`]), and [`replay`] (the
+//! core over a bag in bag time, writing the gated `/cmd_vel` and `/collision_gate/state`).
+//! The live DDS mode is wired by the node runtime (`ste-node`); `main.rs` says so when asked for it.
+//!
+//! # Does not
+//! - decide anything itself: every decision is `CollisionGate::handle`;
+//! - read clocks: replay time is the bag's log time, ticks are synthesised at `control_period`.
+#![deny(missing_docs)]
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
+pub mod convert;
+pub mod live;
+pub mod params_file;
+pub mod replay;

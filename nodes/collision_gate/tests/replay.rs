@@ -1,0 +1,300 @@
+//! Replay tests: the real LiDAR bags with synthetic command streams (nothing passes that the oracle
+//! says collides), byte-for-byte determinism of `collision_gate replay`, and CLI errors.
+//!
+//! Oracle (independent of ste-gate's geometry): for every gated `/cmd_vel` in the output bag, the
+//! raw returns of the latest scan (in the base frame, hits below `range_min` included) are tested
+//! against the Leo footprint grown by `footprint_padding - grid_resolution/√2` (a raw point that
+//! close to the footprint has its cell centre inside the padded footprint the gate checks), along
+//! the trajectory the robot follows after the output: `reaction_time` at the output, then braking at
+//! `max_decel` with the curvature kept, sampled every 1 ms, with winding-number point-in-polygon.
+//! Checked: `collision_gate::replay::replay` and the `collision_gate replay` binary.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use ste_msgs::geometry_msgs::{Twist, Vector3};
+use ste_msgs::sensor_msgs::LaserScan;
+use ste_rosbag::{Bag, BagWriter, Filter, TopicSpec, WriterOptions};
+
+fn require() -> bool {
+    std::env::var("STE_REQUIRE_ORACLES").is_ok_and(|v| v == "1")
+}
+
+fn shared_dir() -> Option<PathBuf> {
+    let p = std::env::var_os("STE_SHARED_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
+    if p.is_dir() {
+        Some(p)
+    } else {
+        assert!(!require(), "shared dir absent at {} (STE_REQUIRE_ORACLES=1)", p.display());
+        println!("SKIP: shared dir absent at {}", p.display());
+        None
+    }
+}
+
+fn mumble_bags() -> Vec<PathBuf> {
+    let Some(shared) = shared_dir() else { return Vec::new() };
+    let mut out = Vec::new();
+    let root = shared.join("bags/real/mumble");
+    let Ok(dirs) = std::fs::read_dir(&root) else {
+        assert!(!require(), "no {}", root.display());
+        println!("SKIP: no {}", root.display());
+        return out;
+    };
+    for d in dirs.flatten() {
+        if let Ok(files) = std::fs::read_dir(d.path().join("mcap")) {
+            for f in files.flatten() {
+                if f.path().extension().is_some_and(|e| e == "mcap") {
+                    out.push(f.path());
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn twist(v: f64, w: f64) -> Twist {
+    Twist { linear: Vector3 { x: v, y: 0.0, z: 0.0 }, angular: Vector3 { x: 0.0, y: 0.0, z: w } }
+}
+
+/// Copies the first `seconds` of `/scan` from `src` and adds a synthetic `/cmd_vel_nav` stream at
+/// 10 Hz (forward, arcs, turns in place, reverse, over-limit values; a fixed LCG picks them).
+fn synth_input(src: &Path, dst: &Path, seconds: f64) -> usize {
+    let bag = Bag::open(src).expect("open real bag");
+    let mut w = BagWriter::create(dst, WriterOptions::default()).expect("create");
+    let scan_info = bag.info().topics.iter().find(|t| t.name == "/scan").expect("/scan").clone();
+    w.add_topic(&TopicSpec {
+        name: "/scan".into(),
+        type_name: "sensor_msgs/msg/LaserScan".into(),
+        schema: scan_info.definition.map(|d| d.text).unwrap_or_default(),
+        type_hash: String::new(),
+        qos: scan_info.offered_qos_profiles.clone(),
+    })
+    .expect("topic");
+    let mut first = None;
+    let mut next_cmd = 0u64;
+    let mut lcg: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut current = (0.2, 0.0);
+    let mut scans = 0;
+    for m in bag.messages(&Filter::topics(["/scan"])).expect("messages") {
+        let m = m.expect("message");
+        let t0 = *first.get_or_insert(m.log_time_ns);
+        if (m.log_time_ns - t0) as f64 * 1e-9 > seconds {
+            break;
+        }
+        while next_cmd <= m.log_time_ns - t0 {
+            if next_cmd % 1_000_000_000 == 0 {
+                lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let menu = [
+                    (0.26, 0.0),
+                    (0.2, 0.3),
+                    (0.2, -0.3),
+                    (0.0, 0.4),
+                    (0.0, -0.4),
+                    (-0.2, 0.0),
+                    (0.5, 0.1),
+                    (0.1, 0.8),
+                ];
+                current = menu[(lcg >> 33) as usize % menu.len()];
+            }
+            w.write("/cmd_vel_nav", t0 + next_cmd, &twist(current.0, current.1)).expect("cmd");
+            next_cmd += 100_000_000;
+        }
+        w.write_raw("/scan", m.log_time_ns, m.publish_time_ns, &m.data).expect("scan");
+        scans += 1;
+    }
+    w.finish().expect("finish");
+    scans
+}
+
+fn inside(poly: &[(f64, f64)], x: f64, y: f64) -> bool {
+    let mut wn = 0i32;
+    for i in 0..poly.len() {
+        let (x1, y1) = poly[i];
+        let (x2, y2) = poly[(i + 1) % poly.len()];
+        let l = (x2 - x1) * (y - y1) - (x - x1) * (y2 - y1);
+        if y1 <= y {
+            if y2 > y && l > 0.0 {
+                wn += 1;
+            }
+        } else if y2 <= y && l < 0.0 {
+            wn -= 1;
+        }
+    }
+    wn != 0
+}
+
+/// First 1 ms sample at which a point enters `poly` while the robot runs `out` for `reaction` s and
+/// then brakes at `decel` (curvature kept).
+fn contact(poly: &[(f64, f64)], pts: &[(f64, f64)], v: f64, w: f64, reaction: f64, decel: f64) -> Option<f64> {
+    let ts = (v.abs() / decel).max(w.abs() / decel);
+    if ts == 0.0 {
+        return None;
+    }
+    let reach = 0.5 + v.abs() * (reaction + ts) + 0.5 * w.abs() * (reaction + ts);
+    let near: Vec<_> = pts.iter().copied().filter(|(x, y)| x.hypot(*y) < reach).collect();
+    let total = reaction + ts;
+    let n = (total / 1e-3).ceil() as usize;
+    for k in 0..=n {
+        let t = (k as f64 * 1e-3).min(total);
+        let tau = if t <= reaction { t } else {
+            let s = t - reaction;
+            reaction + s - s * s / (2.0 * ts)
+        };
+        let th = w * tau;
+        let (px, py) = if w.abs() < 1e-12 { (v * tau, 0.0) } else { (v / w * th.sin(), v / w * (1.0 - th.cos())) };
+        let (s, c) = th.sin_cos();
+        for (x, y) in &near {
+            let (dx, dy) = (x - px, y - py);
+            if inside(poly, c * dx + s * dy, -s * dx + c * dy) {
+                return Some(t);
+            }
+        }
+    }
+    None
+}
+
+fn scan_points(m: &LaserScan, laser: (f64, f64)) -> Vec<(f64, f64)> {
+    m.ranges
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &r)| {
+            let r = f64::from(r);
+            if !r.is_finite() || r <= 0.0 || r > f64::from(m.range_max) {
+                return None;
+            }
+            let a = f64::from(m.angle_min) + i as f64 * f64::from(m.angle_increment);
+            Some((laser.0 + r * a.cos(), laser.1 + r * a.sin()))
+        })
+        .collect()
+}
+
+#[test]
+fn replay_real_mumble_bags_nothing_passes_that_collides() {
+    let bags = mumble_bags();
+    if bags.is_empty() {
+        return;
+    }
+    let p = ste_gate::GateParams::default();
+    let margin = p.footprint_padding - p.grid_resolution * std::f64::consts::FRAC_1_SQRT_2;
+    let (hx, hy) = (0.352 + margin, 0.27 + margin);
+    let poly = [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)];
+    let laser = (p.laser_translation[0], p.laser_translation[1]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mut moving, mut checked, mut zero_for_obstacle) = (0usize, 0usize, 0usize);
+    for (i, src) in bags.iter().enumerate() {
+        let input = dir.path().join(format!("in{i}.mcap"));
+        let output = dir.path().join(format!("out{i}.mcap"));
+        let scans = synth_input(src, &input, 15.0);
+        assert!(scans > 20, "{}: only {scans} scans", src.display());
+        let summary = collision_gate::replay::replay(&input, &output, p.clone()).expect("replay");
+        println!("{}:\n{summary}", src.display());
+        assert_eq!(summary.undecodable, 0);
+        zero_for_obstacle += summary.obstacle_stops as usize;
+        let out = Bag::open(&output).expect("open output");
+        let mut latest: Option<Vec<(f64, f64)>> = None;
+        let mut cache: Option<(usize, (u64, u64))> = None;
+        let mut scan_no = 0usize;
+        for m in out.messages(&Filter::topics(["/scan", "/cmd_vel"])).expect("messages") {
+            let m = m.expect("message");
+            if &*m.topic == "/scan" {
+                let s: LaserScan = out.decode_typed(&m).expect("scan");
+                latest = Some(scan_points(&s, laser));
+                scan_no += 1;
+                continue;
+            }
+            let tw: Twist = out.decode_typed(&m).expect("twist");
+            let (v, w) = (tw.linear.x, tw.angular.z);
+            assert!(v.abs() <= 0.26 + 1e-12 && w.abs() <= 0.4 + 1e-12, "limits broken: {v} {w}");
+            if v == 0.0 && w == 0.0 {
+                continue;
+            }
+            let key = (scan_no, (v.to_bits(), w.to_bits()));
+            if cache == Some(key) {
+                continue;
+            }
+            cache = Some(key);
+            let pts = latest.as_ref().expect("no motion before the first scan");
+            moving += 1;
+            checked += 1;
+            let hit = contact(&poly, pts, v, w, p.reaction_time, 0.2);
+            assert!(hit.is_none(), "{}: output ({v}, {w}) at {} collides at {hit:?}", src.display(), m.log_time_ns);
+        }
+    }
+    println!("checked {checked} distinct moving outputs, {zero_for_obstacle} obstacle stops");
+    assert!(moving > 50, "too few moving outputs ({moving}): the test would be vacuous");
+    assert!(zero_for_obstacle > 0, "no obstacle stop in real scenes: the test would be vacuous");
+}
+
+fn small_input(dir: &Path) -> Option<PathBuf> {
+    let src = mumble_bags().into_iter().next()?;
+    let input = dir.join("in.mcap");
+    synth_input(&src, &input, 5.0);
+    Some(input)
+}
+
+#[test]
+fn replay_binary_is_deterministic_and_prints_a_summary() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let Some(input) = small_input(dir.path()) else { return };
+    let params = dir.path().join("p.yaml");
+    std::fs::write(&params, include_str!("../../../params/leo.yaml")).expect("params");
+    let mut outputs = Vec::new();
+    for k in 0..2 {
+        let out = dir.path().join(format!("out{k}.mcap"));
+        let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
+            .args(["replay", "--input"])
+            .arg(&input)
+            .arg("--output")
+            .arg(&out)
+            .arg("--params-file")
+            .arg(&params)
+            .output()
+            .expect("run");
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        assert!(run.status.success(), "{stdout}{}", String::from_utf8_lossy(&run.stderr));
+        assert!(stdout.contains("collision_gate replay ->") && stdout.contains("/cmd_vel"), "{stdout}");
+        outputs.push(std::fs::read(&out).expect("read"));
+    }
+    assert_eq!(outputs[0], outputs[1], "two replays differ");
+    let bag = Bag::open(dir.path().join("out0.mcap")).expect("open");
+    let names: Vec<_> = bag.info().topics.iter().map(|t| t.name.clone()).collect();
+    for t in ["/scan", "/cmd_vel_nav", "/cmd_vel", "/collision_gate/state"] {
+        assert!(names.iter().any(|n| n == t), "{t} missing from {names:?}");
+    }
+}
+
+#[test]
+fn replay_binary_rejects_bad_params_and_inputs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let params = dir.path().join("bad.yaml");
+    std::fs::write(&params, "collision_gate:\n  ros__parameters:\n    footprint: [0.0, 0.0, 1.0, 0.0, 2.0, 0.0]\n")
+        .expect("write");
+    let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
+        .args(["replay", "--input", "nope.mcap", "--output"])
+        .arg(dir.path().join("o.mcap"))
+        .arg("--params-file")
+        .arg(&params)
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(err.contains("collision_gate.footprint"), "{err}");
+    let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
+        .args(["replay", "--input"])
+        .arg(dir.path().join("missing.mcap"))
+        .arg("--output")
+        .arg(dir.path().join("o.mcap"))
+        .output()
+        .expect("run");
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("missing.mcap"));
+    let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
+        .args(["--ros-args", "-p", "use_sim_time:=true"])
+        .output()
+        .expect("run");
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("replay"));
+}
