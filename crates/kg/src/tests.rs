@@ -447,7 +447,7 @@ fn builder_edges_records_and_npy() {
     // npy f4 (2, 3)
     let hdr = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }";
     let mut h = hdr.to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
+    while !(10 + h.len() + 1).is_multiple_of(64) {
         h.push(' ');
     }
     h.push('\n');

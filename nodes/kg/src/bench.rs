@@ -196,7 +196,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     // text encoding
     let mut t_enc = Vec::new();
     if let Some(dir) = &a.encoder_dir {
-        let enc = ste_infer::TextEncoder::load(dir).context("loading the text encoder")?;
+        let enc = crate::encoder(&Some(dir.clone())).context("loading the text encoder")?;
         let ins = [
             "find the sink",
             "I am thirsty, find the water",

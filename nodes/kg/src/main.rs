@@ -181,16 +181,50 @@ fn open(arg: &KgArg) -> Result<Kg> {
     Kg::open(&p).with_context(|| format!("loading KG {}", p.display()))
 }
 
-fn encoder(dir: &Option<PathBuf>) -> Result<ste_infer::TextEncoder> {
-    let d = dir
-        .clone()
-        .unwrap_or_else(ste_infer::TextEncoder::default_dir);
-    ste_infer::TextEncoder::load(&d).with_context(|| {
-        format!(
-            "loading the text encoder from {} (run scripts/fetch_models.sh)",
-            d.display()
-        )
-    })
+/// The sentence encoder used for instructions and descriptions.
+pub(crate) struct Encoder {
+    #[cfg(feature = "encoder")]
+    inner: ste_infer::TextEncoder,
+}
+
+impl Encoder {
+    pub(crate) fn dim(&self) -> usize {
+        #[cfg(feature = "encoder")]
+        return self.inner.dim();
+        #[cfg(not(feature = "encoder"))]
+        unreachable!("no encoder in this build")
+    }
+    pub(crate) fn encode(&self, text: &str) -> Result<Vec<f32>> {
+        #[cfg(feature = "encoder")]
+        return Ok(self.inner.encode(text)?);
+        #[cfg(not(feature = "encoder"))]
+        {
+            let _ = text;
+            unreachable!("no encoder in this build")
+        }
+    }
+}
+
+/// Loads the text encoder from `dir` (default: ste-infer's model cache).
+pub(crate) fn encoder(dir: &Option<PathBuf>) -> Result<Encoder> {
+    #[cfg(feature = "encoder")]
+    {
+        let d = dir
+            .clone()
+            .unwrap_or_else(ste_infer::TextEncoder::default_dir);
+        let inner = ste_infer::TextEncoder::load(&d).with_context(|| {
+            format!(
+                "loading the text encoder from {} (run scripts/fetch_models.sh)",
+                d.display()
+            )
+        })?;
+        Ok(Encoder { inner })
+    }
+    #[cfg(not(feature = "encoder"))]
+    {
+        let _ = dir;
+        bail!("this kg was built without the `encoder` feature: no text encoder")
+    }
 }
 
 fn progress(len: u64, msg: &'static str) -> indicatif::ProgressBar {
