@@ -107,16 +107,27 @@ struct Row {
 }
 
 fn main() {
-    let reps: usize = std::env::var("BENCH_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(5).max(1);
-    let shared = std::env::var_os("STE_SHARED_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("../shared"));
-    let python = std::env::var_os("STE_PYTHON").map(PathBuf::from).unwrap_or_else(|| root().join(".venv/bin/python"));
+    let reps: usize = std::env::var("BENCH_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5)
+        .max(1);
+    let shared = std::env::var_os("STE_SHARED_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared"));
+    let python = std::env::var_os("STE_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join(".venv/bin/python"));
     let mumble = shared.join("bags/real/mumble");
     if !mumble.is_dir() || !python.exists() {
         println!("SKIP: needs {} and {}", mumble.display(), python.display());
         return;
     }
     let mut files = Vec::new();
-    let mut runs: Vec<_> = std::fs::read_dir(&mumble).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut runs: Vec<_> = std::fs::read_dir(&mumble)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     runs.sort();
     for run in &runs {
         for kind in ["db3", "mcap"] {
@@ -137,22 +148,47 @@ fn main() {
         .args(&files)
         .output()
         .unwrap();
-    assert!(out.status.success(), "rosbags baseline failed: {}", String::from_utf8_lossy(&out.stderr));
-    let baseline: Vec<serde_json::Value> =
-        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(
+        out.status.success(),
+        "rosbags baseline failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let baseline: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
 
     let mut rows = Vec::new();
     for (path, base) in files.iter().zip(&baseline) {
         let (dynamic, n) = best(reps, || read_decode_dynamic(path));
         let (typed, n2) = best(reps, || read_decode_typed(path));
         assert_eq!(n, n2);
-        assert_eq!(Some(n), base["messages"].as_u64(), "{}: same message count as rosbags", path.display());
-        let rosbags = base["times_s"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).fold(f64::MAX, f64::min);
+        assert_eq!(
+            Some(n),
+            base["messages"].as_u64(),
+            "{}: same message count as rosbags",
+            path.display()
+        );
+        let rosbags = base["times_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_f64().unwrap())
+            .fold(f64::MAX, f64::min);
         let rel = path.strip_prefix(&mumble).unwrap_or(path);
-        rows.push(Row { name: rel.display().to_string(), messages: n, dynamic, typed, rosbags });
+        rows.push(Row {
+            name: rel.display().to_string(),
+            messages: n,
+            dynamic,
+            typed,
+            rosbags,
+        });
     }
 
-    println!("### Read + decode, Mumble bags (best of {reps}; messages/s; ratio = ours / rosbags)\n");
+    println!(
+        "### Read + decode, Mumble bags (best of {reps}; messages/s; ratio = ours / rosbags)\n"
+    );
     println!("| bag | messages | rosbags | ours, dynamic | ratio | ours, typed | ratio |");
     println!("|---|---:|---:|---:|---:|---:|---:|");
     let (mut tm, mut tr, mut td, mut tt) = (0u64, 0.0, 0.0, 0.0);
@@ -182,11 +218,16 @@ fn main() {
         tr / tt
     );
 
-    println!("### Raw MCAP read vs plain sequential read (best of {reps}; file MB/s, page-cached)\n");
+    println!(
+        "### Raw MCAP read vs plain sequential read (best of {reps}; file MB/s, page-cached)\n"
+    );
     println!("| file | size | plain read | ours, raw messages | ratio |");
     println!("|---|---:|---:|---:|---:|");
     let (mut tb, mut tp, mut to) = (0u64, 0.0, 0.0);
-    for path in files.iter().filter(|p| p.extension().is_some_and(|e| e == "mcap")) {
+    for path in files
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+    {
         let size = std::fs::metadata(path).unwrap().len();
         read_plain(path);
         let (plain, got) = best(reps * 4, || read_plain(path));
@@ -214,7 +255,11 @@ fn main() {
     );
 
     // Writer: the LaserScan payloads of the largest Mumble MCAP, written 4 times over.
-    let src = files.iter().filter(|p| p.extension().is_some_and(|e| e == "mcap")).max_by_key(|p| std::fs::metadata(p).unwrap().len()).unwrap();
+    let src = files
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .max_by_key(|p| std::fs::metadata(p).unwrap().len())
+        .unwrap();
     let bag = Bag::open(src).unwrap();
     let payloads: Vec<(u64, Vec<u8>)> = bag
         .messages(&Filter::topics(["/scan"]))
