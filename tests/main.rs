@@ -11,3 +11,4 @@ mod infer_minilm;
 mod msgs_cdr;
 mod bag_tool;
 mod bag_bad_input;
+mod kg_oracle;
