@@ -87,6 +87,9 @@ struct BuildArgs {
     /// Text embeddings `.npy` [N, D] (default: encode descriptions with the text encoder).
     #[arg(long)]
     text_npy: Option<PathBuf>,
+    /// Name of the encoder that made --text-npy / --features text (recorded in the metadata).
+    #[arg(long)]
+    text_encoder: Option<String>,
     /// Video features `.npy` [N, Dv].
     #[arg(long)]
     video_npy: Option<PathBuf>,
@@ -334,7 +337,9 @@ fn build_cmd(a: &BuildArgs) -> Result<()> {
         (Some(p), _) => {
             meta.insert(
                 "text_encoder".into(),
-                format!("precomputed ({})", p.display()),
+                a.text_encoder
+                    .clone()
+                    .unwrap_or_else(|| format!("precomputed ({})", p.display())),
             );
             build::read_npy(p)?
         }
