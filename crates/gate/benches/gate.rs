@@ -3,6 +3,7 @@
 //! plus a table of missed collisions of each model against the 1 ms sampling oracle.
 //!
 //! Run: `cargo bench -p ste-gate --bench gate` (one core: `taskset -c 0 cargo bench ...`).
+#![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 use std::f64::consts::PI;
 use std::hint::black_box;

@@ -839,7 +839,12 @@ impl CollisionGate {
     fn nearest(&self) -> (Option<Vec2>, f64) {
         let mut best: Option<Vec2> = None;
         let mut best_d = f64::INFINITY;
+        let rho = self.footprint.max_radius();
         for p in &self.points_base {
+            // |p| - rho is a lower bound of the distance to the footprint: skip far points cheaply.
+            if p.norm() - rho >= best_d {
+                continue;
+            }
             let d = self.footprint.distance_point(*p);
             if d < best_d {
                 best_d = d;
