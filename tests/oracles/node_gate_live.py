@@ -1,7 +1,7 @@
 """rclpy oracle for `collision_gate --ros-args ...` live on DDS (run inside a network namespace).
 
 usage: node_gate_live.py GATE_BINARY PARAMS_FILE
-A clear scan and a forward command: the gate passes a non-zero /cmd_vel. An obstacle 0.2 m in
+A clear scan and a forward command: the gate passes a non-zero /cmd_vel. An obstacle 0.05 m in
 front of the laser: /cmd_vel goes to zero. SIGTERM: the last /cmd_vel is zero and the exit status 0.
 """
 import math
@@ -26,7 +26,7 @@ def scan(near):
     r = []
     for i in range(720):
         a = m.angle_min + i * m.angle_increment
-        r.append(0.2 if near and abs(a) < 0.3 else 10.0)
+        r.append(0.05 if near and abs(a) < 0.3 else 10.0)
     m.ranges = r
     return m
 
@@ -64,7 +64,7 @@ def main():
             f"no non-zero gated command with a clear scan (last {out[-1] if out else None})"
         print(f"ok pass {out[-1].linear.x:.3f} m/s", flush=True)
         assert drive(True, 10, lambda t: t.linear.x == 0.0 and t.angular.z == 0.0), \
-            f"no stop with an obstacle 0.2 m ahead (last {out[-1]})"
+            f"no stop with an obstacle 0.05 m ahead (inside the footprint) (last {out[-1]})"
         print("ok stop", flush=True)
         drive(False, 20, lambda t: t.linear.x > 0.01)
         p.send_signal(signal.SIGTERM)
