@@ -52,14 +52,21 @@ impl Core for LiveGate {
         let grid = out
             .grid_due
             .then(|| convert::grid_to_msg(self.gate.grid(), now, &self.params.odom_frame_id));
-        Emit { now, out, state, grid }
+        Emit {
+            now,
+            out,
+            state,
+            grid,
+        }
     }
 }
 
 /// `collision_gate.<key>...` in a params error message → `<key>`.
 fn key_of(msg: &str) -> Option<String> {
     let rest = msg.split("collision_gate.").nth(1)?;
-    let end = rest.find(|c: char| c == ':' || c.is_whitespace()).unwrap_or(rest.len());
+    let end = rest
+        .find(|c: char| c == ':' || c.is_whitespace())
+        .unwrap_or(rest.len());
     Some(rest[..end].to_string())
 }
 
@@ -74,14 +81,16 @@ fn gate_params(store: &ParamStore) -> Result<GateParams, ParamError> {
         let key = key_of(&msg).unwrap_or_default();
         store.error_at(&key, msg)
     })?;
-    p.validate().map_err(|e| store.error_at(&e.key, e.to_string()))?;
+    p.validate()
+        .map_err(|e| store.error_at(&e.key, e.to_string()))?;
     Ok(p)
 }
 
 /// Run the gate live until SIGINT/SIGTERM.
 pub fn run(args: RosArgs) -> anyhow::Result<()> {
     let shutdown = Shutdown::install().context("installing SIGINT/SIGTERM handlers")?;
-    let mut node = RosNode::new_open(NODE_NAME, "/", vec![], args).context("starting the collision_gate node")?;
+    let mut node = RosNode::new_open(NODE_NAME, "/", vec![], args)
+        .context("starting the collision_gate node")?;
     let params = gate_params(&node.params()).context("collision_gate parameters")?;
     node.set_validator(|s| gate_params(s).map(|_| ()).map_err(|e| e.to_string()));
     let gate = CollisionGate::new(params.clone()).context("building the gate")?;
@@ -91,7 +100,9 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
     let scan = node.subscription::<LaserScan>(&params.scan_topic, QosPreset::SensorData)?;
     driver.subscribe(scan, |m| Some(GateInput::Scan(convert::scan_from_msg(&m))));
     let odom = node.subscription::<Odometry>(&params.odom_topic, QosPreset::SensorData)?;
-    driver.subscribe(odom, |m| Some(GateInput::Odometry(convert::pose_from_odometry(&m))));
+    driver.subscribe(odom, |m| {
+        Some(GateInput::Odometry(convert::pose_from_odometry(&m)))
+    });
     for (topic, source) in [
         (&params.cmd_vel_in_topic, ste_gate::CommandSource::CmdVelIn),
         (&params.teleop_topic, ste_gate::CommandSource::Teleop),
@@ -113,7 +124,9 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
             tree.lookup(&base, &laser).map(GateInput::LaserTransform)
         });
     }
-    driver.timer(Duration::from_secs_f64(params.control_period), || GateInput::Tick);
+    driver.timer(Duration::from_secs_f64(params.control_period), || {
+        GateInput::Tick
+    });
 
     let stamped = params.enable_stamped_cmd_vel;
     let cmd_twist = (!stamped)
@@ -137,7 +150,9 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
             if let Some(v) = e.out.cmd_vel {
                 let r = match (&cmd_twist, &cmd_stamped) {
                     (Some(p), _) => p.publish(convert::twist_from_velocity(v)),
-                    (_, Some(p)) => p.publish(convert::twist_stamped_from_velocity(v, e.now, &base_frame)),
+                    (_, Some(p)) => {
+                        p.publish(convert::twist_stamped_from_velocity(v, e.now, &base_frame))
+                    }
                     _ => Ok(()),
                 };
                 if let Err(err) = r {
@@ -145,7 +160,11 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
                 }
             }
             if let Some(s) = e.state {
-                let level = if s.action == GateStateMsg::FAULT { DiagLevel::Error } else { DiagLevel::Ok };
+                let level = if s.action == GateStateMsg::FAULT {
+                    DiagLevel::Error
+                } else {
+                    DiagLevel::Ok
+                };
                 let _ = diag.publish(e.now.nanos(), NODE_NAME, level, &s.reason, &[]);
                 let _ = state_pub.publish(s);
             }
@@ -168,8 +187,14 @@ mod tests {
 
     #[test]
     fn keys_from_messages() {
-        assert_eq!(key_of("collision_gate.stop_zone.min_points must be >= 1 (got 0)").as_deref(), Some("stop_zone.min_points"));
-        assert_eq!(key_of("collision_gate.max_sped: unknown parameter").as_deref(), Some("max_sped"));
+        assert_eq!(
+            key_of("collision_gate.stop_zone.min_points must be >= 1 (got 0)").as_deref(),
+            Some("stop_zone.min_points")
+        );
+        assert_eq!(
+            key_of("collision_gate.max_sped: unknown parameter").as_deref(),
+            Some("max_sped")
+        );
         assert_eq!(key_of("nothing"), None);
     }
 }
