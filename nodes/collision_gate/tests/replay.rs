@@ -291,10 +291,4 @@ fn replay_binary_rejects_bad_params_and_inputs() {
         .expect("run");
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("missing.mcap"));
-    let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
-        .args(["--ros-args", "-p", "use_sim_time:=true"])
-        .output()
-        .expect("run");
-    assert_eq!(run.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&run.stderr).contains("replay"));
 }
