@@ -52,6 +52,9 @@
 //! - validate MCAP CRCs of the data section or summary (chunk CRCs are checked when streaming).
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
+// Errors carry the file path, record and cause by value (the one error type of the crate);
+// they are produced once per failure, so their size does not matter on the happy path.
+#![allow(clippy::result_large_err)]
 
 pub mod cdr;
 pub mod error;

@@ -66,6 +66,7 @@ impl Filter {
     }
 }
 
+#[allow(clippy::large_enum_variant)] // one per storage file, built once
 enum Storage {
     Mcap(McapFile),
     Sqlite(SqliteFile),
