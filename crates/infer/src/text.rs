@@ -22,6 +22,9 @@ pub const MINILM_ONNX_SHA256: &str =
 pub const MINILM_TOKENIZER_SHA256: &str =
     "be50c3628f2bf5bb5e3a7f17b1f74611b2561a3a27eeab05e5aa30f411572037";
 
+/// Token ids, attention mask and token type ids of one text.
+type Tokens = (Vec<u32>, Vec<u32>, Vec<u32>);
+
 /// Options for [`TextEncoder::load_with`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EncoderOptions {
@@ -130,7 +133,7 @@ impl TextEncoder {
         Ok(self.tokenize(text)?.0)
     }
 
-    fn tokenize(&self, text: &str) -> Result<(Vec<u32>, Vec<u32>, Vec<u32>), InferError> {
+    fn tokenize(&self, text: &str) -> Result<Tokens, InferError> {
         let enc = self
             .tokenizer
             .encode(text, true)
