@@ -243,7 +243,10 @@ fn replay_binary_is_deterministic_and_prints_a_summary() {
     std::fs::write(&params, include_str!("../../../params/leo.yaml")).expect("params");
     let mut outputs = Vec::new();
     for k in 0..2 {
-        let out = dir.path().join(format!("out{k}.mcap"));
+        // Same file name in two directories: the rosbag2 metadata record names the file.
+        let run_dir = dir.path().join(format!("run{k}"));
+        std::fs::create_dir_all(&run_dir).expect("mkdir");
+        let out = run_dir.join("out.mcap");
         let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
             .args(["replay", "--input"])
             .arg(&input)
@@ -259,7 +262,7 @@ fn replay_binary_is_deterministic_and_prints_a_summary() {
         outputs.push(std::fs::read(&out).expect("read"));
     }
     assert_eq!(outputs[0], outputs[1], "two replays differ");
-    let bag = Bag::open(dir.path().join("out0.mcap")).expect("open");
+    let bag = Bag::open(dir.path().join("run0/out.mcap")).expect("open");
     let names: Vec<_> = bag.info().topics.iter().map(|t| t.name.clone()).collect();
     for t in ["/scan", "/cmd_vel_nav", "/cmd_vel", "/collision_gate/state"] {
         assert!(names.iter().any(|n| n == t), "{t} missing from {names:?}");
