@@ -78,7 +78,14 @@ fn room_scan(n: usize, discs: &[Disc]) -> Scan {
 
 /// Nav2's approach model (`Polygon::getCollisionTime`): Euler-step the pose by `step` s up to
 /// `horizon` and test every point against the footprint at each step.
-fn euler_collision_time(fp: &Shape, pts: &[Vec2], v: f64, w: f64, step: f64, horizon: f64) -> Option<f64> {
+fn euler_collision_time(
+    fp: &Shape,
+    pts: &[Vec2],
+    v: f64,
+    w: f64,
+    step: f64,
+    horizon: f64,
+) -> Option<f64> {
     let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
     let mut t = 0.0;
     while t <= horizon {
@@ -104,7 +111,11 @@ fn gate_with_scan(scan: &Scan) -> CollisionGate {
 }
 
 fn scene_discs() -> Vec<Disc> {
-    vec![Disc(1.2, 0.4, 0.15), Disc(0.9, -0.6, 0.1), Disc(2.0, 0.0, 0.3)]
+    vec![
+        Disc(1.2, 0.4, 0.15),
+        Disc(0.9, -0.6, 0.1),
+        Disc(2.0, 0.0, 0.3),
+    ]
 }
 
 fn bench(c: &mut Criterion) {
@@ -114,7 +125,13 @@ fn bench(c: &mut Criterion) {
         let mut gate = gate_with_scan(&scan);
         let mut now = 0i64;
         // Scan in: grid update + decision for the active command (what one scan costs).
-        gate.handle(Time(0), GateInput::Command { source: CommandSource::CmdVelIn, velocity: Velocity::new(0.2, 0.2) });
+        gate.handle(
+            Time(0),
+            GateInput::Command {
+                source: CommandSource::CmdVelIn,
+                velocity: Velocity::new(0.2, 0.2),
+            },
+        );
         g.bench_function("scan_update_and_decision", |b| {
             b.iter(|| {
                 now += 1_000_000;
@@ -126,7 +143,10 @@ fn bench(c: &mut Criterion) {
                 now += 1_000_000;
                 black_box(gate.handle(
                     Time(now),
-                    GateInput::Command { source: CommandSource::CmdVelIn, velocity: Velocity::new(0.2, 0.2) },
+                    GateInput::Command {
+                        source: CommandSource::CmdVelIn,
+                        velocity: Velocity::new(0.2, 0.2),
+                    },
                 ))
             })
         });
@@ -135,10 +155,21 @@ fn bench(c: &mut Criterion) {
         let model = *gate.brake_model();
         let vel = Velocity::new(0.2, 0.2);
         let horizon = model.reaction_time + model.stop_time(vel) / 2.0 + model.band;
-        g.bench_function("exact_brake_check", |b| b.iter(|| black_box(brake_decision(&fp, &model, vel, &pts))));
+        g.bench_function("exact_brake_check", |b| {
+            b.iter(|| black_box(brake_decision(&fp, &model, vel, &pts)))
+        });
         for step in [0.1, 0.02] {
             g.bench_function(format!("euler_{step}s"), |b| {
-                b.iter(|| black_box(euler_collision_time(&fp, &pts, vel.linear, vel.angular, step, horizon)))
+                b.iter(|| {
+                    black_box(euler_collision_time(
+                        &fp,
+                        &pts,
+                        vel.linear,
+                        vel.angular,
+                        step,
+                        horizon,
+                    ))
+                })
             });
         }
         g.finish();
@@ -149,7 +180,9 @@ fn bench(c: &mut Criterion) {
 fn misses_table() {
     let mut lcg: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut rnd = move || {
-        lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lcg = lcg
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (lcg >> 11) as f64 / (1u64 << 53) as f64
     };
     let (mut collide, mut miss_exact, mut miss_e01, mut miss_e002) = (0, 0, 0, 0);
@@ -171,9 +204,10 @@ fn misses_table() {
         let horizon = 2.0;
         let oracle = first_contact_sampled(&fp, &pts, horizon, 1e-3, |t| pose_on_arc(v, w, t));
         let q = fp.arc_query(v, w, horizon);
-        let exact = pts.iter().filter_map(|p| fp.time_to_collision_arc(&q, *p)).fold(None, |a: Option<f64>, t| {
-            Some(a.map_or(t, |a| a.min(t)))
-        });
+        let exact = pts
+            .iter()
+            .filter_map(|p| fp.time_to_collision_arc(&q, *p))
+            .fold(None, |a: Option<f64>, t| Some(a.map_or(t, |a| a.min(t))));
         let e01 = euler_collision_time(&fp, &pts, v, w, 0.1, horizon);
         let e002 = euler_collision_time(&fp, &pts, v, w, 0.02, horizon);
         match oracle {
@@ -189,7 +223,9 @@ fn misses_table() {
             }
         }
     }
-    println!("\nmissed collisions vs 1 ms oracle ({cases} scenes, horizon 2 s, {collide} colliding, {clear} clear):");
+    println!(
+        "\nmissed collisions vs 1 ms oracle ({cases} scenes, horizon 2 s, {collide} colliding, {clear} clear):"
+    );
     println!("| model | missed | of colliding |");
     println!("|---|---|---|");
     println!("| exact arc TTC | {miss_exact} | {collide} |");

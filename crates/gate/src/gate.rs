@@ -694,15 +694,15 @@ impl CollisionGate {
         }
         let nav = fresh(CommandSource::Navigator, self.params.cmd_vel_timeout);
         let cin = fresh(CommandSource::CmdVelIn, self.params.cmd_vel_timeout);
-        if nav.is_some() || cin.is_some() {
-            if let Some((r, d)) = self.navigator_fault(now) {
-                return Err((
-                    r,
-                    d,
-                    nav.map(|_| CommandSource::Navigator)
-                        .or(Some(CommandSource::CmdVelIn)),
-                ));
-            }
+        if (nav.is_some() || cin.is_some())
+            && let Some((r, d)) = self.navigator_fault(now)
+        {
+            return Err((
+                r,
+                d,
+                nav.map(|_| CommandSource::Navigator)
+                    .or(Some(CommandSource::CmdVelIn)),
+            ));
         }
         if let Some(c) = nav {
             return take(CommandSource::Navigator, c);

@@ -26,6 +26,7 @@ pub struct Vec2 {
     pub y: f64,
 }
 
+#[allow(clippy::should_implement_trait)] // small by-value helpers, no operator overloading
 impl Vec2 {
     /// A point from its coordinates.
     pub const fn new(x: f64, y: f64) -> Self {
@@ -192,7 +193,7 @@ impl Polygon {
             }
         }
         let area = signed_area(&vertices);
-        if !(area.abs() > 1e-9) {
+        if area.is_nan() || area.abs() <= 1e-9 {
             return Err(GeomError::Degenerate(area.abs()));
         }
         if area < 0.0 {

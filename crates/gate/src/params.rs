@@ -335,7 +335,7 @@ fn non_negative(key: &str, v: f64) -> Result<(), ParamError> {
 }
 
 fn polygon_from_flat(key: &str, flat: &[f64]) -> Result<Polygon, ParamError> {
-    if flat.len() % 2 != 0 || flat.len() < 6 {
+    if !flat.len().is_multiple_of(2) || flat.len() < 6 {
         return Err(err(
             key,
             flat,

@@ -113,7 +113,7 @@ impl Scan {
                 return Err(ScanError::NonFiniteAngle { field, value });
             }
         }
-        if !(self.angle_increment > 0.0) {
+        if self.angle_increment <= 0.0 {
             return Err(ScanError::NonPositiveIncrement(self.angle_increment));
         }
         let expected =
