@@ -12,3 +12,4 @@ mod msgs_cdr;
 mod bag_tool;
 mod bag_bad_input;
 mod kg_oracle;
+mod kg_demo;
