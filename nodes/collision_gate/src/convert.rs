@@ -19,7 +19,10 @@ pub fn time_to_ros(t: Time) -> RosTime {
     let ns = t.nanos();
     let sec = ns.div_euclid(1_000_000_000);
     let nanosec = ns.rem_euclid(1_000_000_000) as u32;
-    RosTime { sec: sec.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32, nanosec }
+    RosTime {
+        sec: sec.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32,
+        nanosec,
+    }
 }
 
 /// `sensor_msgs/LaserScan` → [`Scan`] (validated later by the core).
@@ -51,15 +54,26 @@ pub fn velocity_from_twist(t: &Twist) -> Velocity {
 /// [`Velocity`] → Twist.
 pub fn twist_from_velocity(v: Velocity) -> Twist {
     Twist {
-        linear: Vector3 { x: v.linear, y: 0.0, z: 0.0 },
-        angular: Vector3 { x: 0.0, y: 0.0, z: v.angular },
+        linear: Vector3 {
+            x: v.linear,
+            y: 0.0,
+            z: 0.0,
+        },
+        angular: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: v.angular,
+        },
     }
 }
 
 /// [`Velocity`] → TwistStamped in `frame_id` at `now`.
 pub fn twist_stamped_from_velocity(v: Velocity, now: Time, frame_id: &str) -> TwistStamped {
     TwistStamped {
-        header: Header { stamp: time_to_ros(now), frame_id: frame_id.to_string() },
+        header: Header {
+            stamp: time_to_ros(now),
+            frame_id: frame_id.to_string(),
+        },
         twist: twist_from_velocity(v),
     }
 }
@@ -128,10 +142,21 @@ pub fn state_to_msg(s: &GateState, ages: &[(&str, f64)], frame_id: &str) -> Gate
         (r, true) => r.as_str().to_string(),
         (r, false) => format!("{}: {}", r.as_str(), s.detail),
     };
-    let polygon = if s.reason == ste_gate::GateReason::Zone { s.detail.clone() } else { String::new() };
-    let nearest = s.nearest_obstacle.map_or(Point::default(), |p| Point { x: p.x, y: p.y, z: 0.0 });
+    let polygon = if s.reason == ste_gate::GateReason::Zone {
+        s.detail.clone()
+    } else {
+        String::new()
+    };
+    let nearest = s.nearest_obstacle.map_or(Point::default(), |p| Point {
+        x: p.x,
+        y: p.y,
+        z: 0.0,
+    });
     GateStateMsg {
-        header: Header { stamp: time_to_ros(s.stamp), frame_id: frame_id.to_string() },
+        header: Header {
+            stamp: time_to_ros(s.stamp),
+            frame_id: frame_id.to_string(),
+        },
         action,
         reason,
         time_to_collision: s.time_to_collision,
@@ -150,13 +175,23 @@ pub fn grid_to_msg(g: &LocalGrid, now: Time, odom_frame_id: &str) -> OccupancyGr
     let o = g.origin();
     let w = g.width() as u32;
     OccupancyGrid {
-        header: Header { stamp: time_to_ros(now), frame_id: odom_frame_id.to_string() },
+        header: Header {
+            stamp: time_to_ros(now),
+            frame_id: odom_frame_id.to_string(),
+        },
         info: MapMetaData {
             map_load_time: time_to_ros(now),
             resolution: g.resolution() as f32,
             width: w,
             height: w,
-            origin: Pose { position: Point { x: o.x, y: o.y, z: 0.0 }, orientation: Quaternion::default() },
+            origin: Pose {
+                position: Point {
+                    x: o.x,
+                    y: o.y,
+                    z: 0.0,
+                },
+                orientation: Quaternion::default(),
+            },
         },
         data: g.occupancy_data(now),
     }
@@ -170,7 +205,12 @@ mod tests {
     fn time_roundtrip_and_yaw() {
         let t = Time::from_nanos(1_700_000_000_123_456_789);
         assert_eq!(time_from_ros(&time_to_ros(t)), t);
-        let q = Quaternion { x: 0.0, y: 0.0, z: (0.3f64).sin(), w: (0.3f64).cos() };
+        let q = Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: (0.3f64).sin(),
+            w: (0.3f64).cos(),
+        };
         assert!((yaw_of(&q) - 0.6).abs() < 1e-12);
     }
 

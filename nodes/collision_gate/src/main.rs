@@ -12,7 +12,10 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "collision_gate", about = "ste-vln collision gate: the only writer of /cmd_vel")]
+#[command(
+    name = "collision_gate",
+    about = "ste-vln collision gate: the only writer of /cmd_vel"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -39,7 +42,11 @@ enum Command {
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Some(Command::Replay { input, output, params_file }) => {
+        Some(Command::Replay {
+            input,
+            output,
+            params_file,
+        }) => {
             let params = match &params_file {
                 Some(p) => collision_gate::params_file::load_params(p)
                     .with_context(|| format!("loading {}", p.display()))?,
@@ -63,7 +70,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     if cli.command.is_none() {
         // live: fmt to stderr plus the /rosout bridge, level from RUST_LOG or --log-level
-        let level = ste_node::RosArgs::parse(cli.ros_args.clone()).ok().and_then(|a| a.log_level);
+        let level = ste_node::RosArgs::parse(cli.ros_args.clone())
+            .ok()
+            .and_then(|a| a.log_level);
         ste_node::init_tracing(level);
     } else {
         tracing_subscriber::fmt()

@@ -43,7 +43,10 @@ pub const NODE_NAME: &str = "collision_gate";
 /// Parses params-file text (`path` only labels errors). A file without a `collision_gate` or `/**`
 /// block gives the defaults.
 pub fn parse_params(text: &str, path: &str) -> Result<GateParams, ParamsFileError> {
-    let shape = |message: String| ParamsFileError::Shape { path: path.to_string(), message };
+    let shape = |message: String| ParamsFileError::Shape {
+        path: path.to_string(),
+        message,
+    };
     let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| shape(e.to_string()))?;
     let block = [NODE_NAME, "/collision_gate", "/**"]
         .iter()
@@ -53,21 +56,27 @@ pub fn parse_params(text: &str, path: &str) -> Result<GateParams, ParamsFileErro
         return Ok(GateParams::default());
     };
     let Some(ros) = block.get("ros__parameters").cloned() else {
-        return Err(shape(format!("`{NODE_NAME}` block has no `ros__parameters` map")));
+        return Err(shape(format!(
+            "`{NODE_NAME}` block has no `ros__parameters` map"
+        )));
     };
-    let params: GateParams =
-        serde_yaml::from_value(ros).map_err(|e| shape(e.to_string()))?;
+    let params: GateParams = serde_yaml::from_value(ros).map_err(|e| shape(e.to_string()))?;
     params
         .validate()
-        .map_err(|source| ParamsFileError::Invalid { path: path.to_string(), source })?;
+        .map_err(|source| ParamsFileError::Invalid {
+            path: path.to_string(),
+            source,
+        })?;
     Ok(params)
 }
 
 /// Reads and parses a params file.
 pub fn load_params(path: &Path) -> Result<GateParams, ParamsFileError> {
     let p = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| ParamsFileError::Read { path: p.clone(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsFileError::Read {
+        path: p.clone(),
+        source,
+    })?;
     parse_params(&text, &p)
 }
 
@@ -86,11 +95,19 @@ mod tests {
 
     #[test]
     fn impossible_footprint_is_named_with_file() {
-        let text = "collision_gate:\n  ros__parameters:\n    footprint: [0.1, 0.1, 0.2, 0.2, 0.3, 0.3]\n";
+        let text =
+            "collision_gate:\n  ros__parameters:\n    footprint: [0.1, 0.1, 0.2, 0.2, 0.3, 0.3]\n";
         let e = parse_params(text, "bad.yaml").expect_err("collinear");
-        assert!(e.to_string().starts_with("bad.yaml: collision_gate.footprint"), "{e}");
-        let e = parse_params("collision_gate:\n  ros__parameters:\n    bogus: 1\n", "b.yaml")
-            .expect_err("unknown");
+        assert!(
+            e.to_string()
+                .starts_with("bad.yaml: collision_gate.footprint"),
+            "{e}"
+        );
+        let e = parse_params(
+            "collision_gate:\n  ros__parameters:\n    bogus: 1\n",
+            "b.yaml",
+        )
+        .expect_err("unknown");
         assert!(e.to_string().contains("bogus"), "{e}");
     }
 }

@@ -28,7 +28,7 @@ use crate::convert;
 pub enum ReplayError {
     /// Reading or writing a bag.
     #[error(transparent)]
-    Bag(#[from] ste_rosbag::Error),
+    Bag(Box<ste_rosbag::Error>),
     /// Parameters rejected by the core.
     #[error(transparent)]
     Params(#[from] ste_gate::ParamError),
@@ -54,6 +54,12 @@ pub enum ReplayError {
         /// Accepted types.
         expected: &'static str,
     },
+}
+
+impl From<ste_rosbag::Error> for ReplayError {
+    fn from(e: ste_rosbag::Error) -> Self {
+        ReplayError::Bag(Box::new(e))
+    }
 }
 
 /// What a replay did.
@@ -96,7 +102,13 @@ impl fmt::Display for ReplaySummary {
         writeln!(
             f,
             "  in: {} messages over {:.2} s ({} scans, {} commands, {} odometry, {} undecodable), {} ticks",
-            self.messages_in, self.duration_s, self.scans, self.commands, self.odometry, self.undecodable, self.ticks
+            self.messages_in,
+            self.duration_s,
+            self.scans,
+            self.commands,
+            self.odometry,
+            self.undecodable,
+            self.ticks
         )?;
         writeln!(
             f,
@@ -104,14 +116,22 @@ impl fmt::Display for ReplaySummary {
             self.outputs, self.faults, self.obstacle_stops
         )?;
         if self.min_time_to_collision.is_finite() {
-            writeln!(f, "  min time to collision {:.3} s", self.min_time_to_collision)?;
+            writeln!(
+                f,
+                "  min time to collision {:.3} s",
+                self.min_time_to_collision
+            )?;
         }
         write!(f, "  wrote {} messages", self.written)
     }
 }
 
 fn norm(topic: &str) -> String {
-    if topic.starts_with('/') { topic.to_string() } else { format!("/{topic}") }
+    if topic.starts_with('/') {
+        topic.to_string()
+    } else {
+        format!("/{topic}")
+    }
 }
 
 fn plain_type(t: &str) -> String {
@@ -136,14 +156,20 @@ struct Sink<'a> {
 }
 
 impl Sink<'_> {
-    fn emit(&mut self, gate: &CollisionGate, now: Time, out: GateOutputs) -> Result<(), ReplayError> {
+    fn emit(
+        &mut self,
+        gate: &CollisionGate,
+        now: Time,
+        out: GateOutputs,
+    ) -> Result<(), ReplayError> {
         let log = now.nanos().max(0) as u64;
         if let Some(v) = out.cmd_vel {
             if self.params.enable_stamped_cmd_vel {
                 let m = convert::twist_stamped_from_velocity(v, now, &self.params.base_frame_id);
                 self.writer.write(&self.cmd_topic, log, &m)?;
             } else {
-                self.writer.write(&self.cmd_topic, log, &convert::twist_from_velocity(v))?;
+                self.writer
+                    .write(&self.cmd_topic, log, &convert::twist_from_velocity(v))?;
             }
             self.summary.outputs += 1;
         }
@@ -162,7 +188,8 @@ impl Sink<'_> {
                 self.summary.obstacle_stops += 1;
             }
             if s.time_to_collision.is_finite() {
-                self.summary.min_time_to_collision = self.summary.min_time_to_collision.min(s.time_to_collision);
+                self.summary.min_time_to_collision =
+                    self.summary.min_time_to_collision.min(s.time_to_collision);
             }
             let ages = gate.source_ages(now);
             let m = convert::state_to_msg(s, &ages, &self.params.base_frame_id);
@@ -177,7 +204,11 @@ impl Sink<'_> {
 }
 
 /// Runs the gate over `input` and writes `output` (overwritten).
-pub fn replay(input: &Path, output: &Path, params: GateParams) -> Result<ReplaySummary, ReplayError> {
+pub fn replay(
+    input: &Path,
+    output: &Path,
+    params: GateParams,
+) -> Result<ReplaySummary, ReplayError> {
     let mut gate = CollisionGate::new(params.clone())?;
     let bag = Bag::open(input)?;
     let info = bag.info().clone();
@@ -186,15 +217,26 @@ pub fn replay(input: &Path, output: &Path, params: GateParams) -> Result<ReplayS
         (scan_topic.clone(), Role::Scan),
         (norm(&params.odom_topic), Role::Odom),
         ("/tf_static".to_string(), Role::Tf),
-        (norm(&params.cmd_vel_in_topic), Role::Cmd(CommandSource::CmdVelIn, false)),
-        (norm(&params.teleop_topic), Role::Cmd(CommandSource::Teleop, false)),
+        (
+            norm(&params.cmd_vel_in_topic),
+            Role::Cmd(CommandSource::CmdVelIn, false),
+        ),
+        (
+            norm(&params.teleop_topic),
+            Role::Cmd(CommandSource::Teleop, false),
+        ),
     ];
     roles.retain(|(t, _)| info.topics.iter().any(|ti| ti.name == *t));
     if !roles.iter().any(|(_, r)| *r == Role::Scan) {
         return Err(ReplayError::NoScanTopic {
             path: input.to_path_buf(),
             topic: scan_topic,
-            topics: info.topics.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "),
+            topics: info
+                .topics
+                .iter()
+                .map(|t| t.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
         });
     }
     let cmd_topic = norm(&params.cmd_vel_out_topic);
@@ -205,7 +247,9 @@ pub fn replay(input: &Path, output: &Path, params: GateParams) -> Result<ReplayS
     roles.retain(|(t, _)| !outputs.contains(t));
     let mut writer = BagWriter::create(output, WriterOptions::default())?;
     for (topic, role) in roles.iter_mut() {
-        let Some(ti) = info.topics.iter().find(|ti| ti.name == *topic) else { continue };
+        let Some(ti) = info.topics.iter().find(|ti| ti.name == *topic) else {
+            continue;
+        };
         let ty = plain_type(&ti.type_name);
         let (ok, expected) = match role {
             Role::Scan => (ty == "sensor_msgs/LaserScan", "sensor_msgs/msg/LaserScan"),
@@ -253,7 +297,9 @@ pub fn replay(input: &Path, output: &Path, params: GateParams) -> Result<ReplayS
         writer.add_topic(&TopicSpec::of::<Twist>(&cmd_topic))?;
     }
     writer.add_topic(&TopicSpec::of::<GateStateMsg>(&state_topic))?;
-    writer.add_topic(&TopicSpec::of::<ste_msgs::nav_msgs::OccupancyGrid>(&grid_topic))?;
+    writer.add_topic(&TopicSpec::of::<ste_msgs::nav_msgs::OccupancyGrid>(
+        &grid_topic,
+    ))?;
     let mut sink = Sink {
         writer,
         params: &params,
@@ -284,8 +330,11 @@ pub fn replay(input: &Path, output: &Path, params: GateParams) -> Result<ReplayS
             sink.emit(&gate, Time::from_nanos(*nt), out)?;
             *nt += period;
         }
-        let Some((_, role)) = roles.iter().find(|(name, _)| **name == *msg.topic) else { continue };
-        sink.writer.write_raw(&msg.topic, msg.log_time_ns, msg.publish_time_ns, &msg.data)?;
+        let Some((_, role)) = roles.iter().find(|(name, _)| **name == *msg.topic) else {
+            continue;
+        };
+        sink.writer
+            .write_raw(&msg.topic, msg.log_time_ns, msg.publish_time_ns, &msg.data)?;
         sink.summary.messages_in += 1;
         let now = Time::from_nanos(t);
         let input = match *role {

@@ -27,14 +27,20 @@ fn shared_dir() -> Option<PathBuf> {
     if p.is_dir() {
         Some(p)
     } else {
-        assert!(!require(), "shared dir absent at {} (STE_REQUIRE_ORACLES=1)", p.display());
+        assert!(
+            !require(),
+            "shared dir absent at {} (STE_REQUIRE_ORACLES=1)",
+            p.display()
+        );
         println!("SKIP: shared dir absent at {}", p.display());
         None
     }
 }
 
 fn mumble_bags() -> Vec<PathBuf> {
-    let Some(shared) = shared_dir() else { return Vec::new() };
+    let Some(shared) = shared_dir() else {
+        return Vec::new();
+    };
     let mut out = Vec::new();
     let root = shared.join("bags/real/mumble");
     let Ok(dirs) = std::fs::read_dir(&root) else {
@@ -56,7 +62,18 @@ fn mumble_bags() -> Vec<PathBuf> {
 }
 
 fn twist(v: f64, w: f64) -> Twist {
-    Twist { linear: Vector3 { x: v, y: 0.0, z: 0.0 }, angular: Vector3 { x: 0.0, y: 0.0, z: w } }
+    Twist {
+        linear: Vector3 {
+            x: v,
+            y: 0.0,
+            z: 0.0,
+        },
+        angular: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: w,
+        },
+    }
 }
 
 /// Copies the first `seconds` of `/scan` from `src` and adds a synthetic `/cmd_vel_nav` stream at
@@ -64,7 +81,13 @@ fn twist(v: f64, w: f64) -> Twist {
 fn synth_input(src: &Path, dst: &Path, seconds: f64) -> usize {
     let bag = Bag::open(src).expect("open real bag");
     let mut w = BagWriter::create(dst, WriterOptions::default()).expect("create");
-    let scan_info = bag.info().topics.iter().find(|t| t.name == "/scan").expect("/scan").clone();
+    let scan_info = bag
+        .info()
+        .topics
+        .iter()
+        .find(|t| t.name == "/scan")
+        .expect("/scan")
+        .clone();
     w.add_topic(&TopicSpec {
         name: "/scan".into(),
         type_name: "sensor_msgs/msg/LaserScan".into(),
@@ -85,8 +108,10 @@ fn synth_input(src: &Path, dst: &Path, seconds: f64) -> usize {
             break;
         }
         while next_cmd <= m.log_time_ns - t0 {
-            if next_cmd % 1_000_000_000 == 0 {
-                lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            if next_cmd.is_multiple_of(1_000_000_000) {
+                lcg = lcg
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let menu = [
                     (0.26, 0.0),
                     (0.2, 0.3),
@@ -99,10 +124,12 @@ fn synth_input(src: &Path, dst: &Path, seconds: f64) -> usize {
                 ];
                 current = menu[(lcg >> 33) as usize % menu.len()];
             }
-            w.write("/cmd_vel_nav", t0 + next_cmd, &twist(current.0, current.1)).expect("cmd");
+            w.write("/cmd_vel_nav", t0 + next_cmd, &twist(current.0, current.1))
+                .expect("cmd");
             next_cmd += 100_000_000;
         }
-        w.write_raw("/scan", m.log_time_ns, m.publish_time_ns, &m.data).expect("scan");
+        w.write_raw("/scan", m.log_time_ns, m.publish_time_ns, &m.data)
+            .expect("scan");
         scans += 1;
     }
     w.finish().expect("finish");
@@ -128,23 +155,40 @@ fn inside(poly: &[(f64, f64)], x: f64, y: f64) -> bool {
 
 /// First 1 ms sample at which a point enters `poly` while the robot runs `out` for `reaction` s and
 /// then brakes at `decel` (curvature kept).
-fn contact(poly: &[(f64, f64)], pts: &[(f64, f64)], v: f64, w: f64, reaction: f64, decel: f64) -> Option<f64> {
+fn contact(
+    poly: &[(f64, f64)],
+    pts: &[(f64, f64)],
+    v: f64,
+    w: f64,
+    reaction: f64,
+    decel: f64,
+) -> Option<f64> {
     let ts = (v.abs() / decel).max(w.abs() / decel);
     if ts == 0.0 {
         return None;
     }
     let reach = 0.5 + v.abs() * (reaction + ts) + 0.5 * w.abs() * (reaction + ts);
-    let near: Vec<_> = pts.iter().copied().filter(|(x, y)| x.hypot(*y) < reach).collect();
+    let near: Vec<_> = pts
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.hypot(*y) < reach)
+        .collect();
     let total = reaction + ts;
     let n = (total / 1e-3).ceil() as usize;
     for k in 0..=n {
         let t = (k as f64 * 1e-3).min(total);
-        let tau = if t <= reaction { t } else {
+        let tau = if t <= reaction {
+            t
+        } else {
             let s = t - reaction;
             reaction + s - s * s / (2.0 * ts)
         };
         let th = w * tau;
-        let (px, py) = if w.abs() < 1e-12 { (v * tau, 0.0) } else { (v / w * th.sin(), v / w * (1.0 - th.cos())) };
+        let (px, py) = if w.abs() < 1e-12 {
+            (v * tau, 0.0)
+        } else {
+            (v / w * th.sin(), v / w * (1.0 - th.cos()))
+        };
         let (s, c) = th.sin_cos();
         for (x, y) in &near {
             let (dx, dy) = (x - px, y - py);
@@ -197,7 +241,10 @@ fn replay_real_mumble_bags_nothing_passes_that_collides() {
         let mut latest: Option<Vec<(f64, f64)>> = None;
         let mut cache: Option<(usize, (u64, u64))> = None;
         let mut scan_no = 0usize;
-        for m in out.messages(&Filter::topics(["/scan", "/cmd_vel"])).expect("messages") {
+        for m in out
+            .messages(&Filter::topics(["/scan", "/cmd_vel"]))
+            .expect("messages")
+        {
             let m = m.expect("message");
             if &*m.topic == "/scan" {
                 let s: LaserScan = out.decode_typed(&m).expect("scan");
@@ -207,7 +254,10 @@ fn replay_real_mumble_bags_nothing_passes_that_collides() {
             }
             let tw: Twist = out.decode_typed(&m).expect("twist");
             let (v, w) = (tw.linear.x, tw.angular.z);
-            assert!(v.abs() <= 0.26 + 1e-12 && w.abs() <= 0.4 + 1e-12, "limits broken: {v} {w}");
+            assert!(
+                v.abs() <= 0.26 + 1e-12 && w.abs() <= 0.4 + 1e-12,
+                "limits broken: {v} {w}"
+            );
             if v == 0.0 && w == 0.0 {
                 continue;
             }
@@ -220,12 +270,23 @@ fn replay_real_mumble_bags_nothing_passes_that_collides() {
             moving += 1;
             checked += 1;
             let hit = contact(&poly, pts, v, w, p.reaction_time, 0.2);
-            assert!(hit.is_none(), "{}: output ({v}, {w}) at {} collides at {hit:?}", src.display(), m.log_time_ns);
+            assert!(
+                hit.is_none(),
+                "{}: output ({v}, {w}) at {} collides at {hit:?}",
+                src.display(),
+                m.log_time_ns
+            );
         }
     }
     println!("checked {checked} distinct moving outputs, {zero_for_obstacle} obstacle stops");
-    assert!(moving > 50, "too few moving outputs ({moving}): the test would be vacuous");
-    assert!(zero_for_obstacle > 0, "no obstacle stop in real scenes: the test would be vacuous");
+    assert!(
+        moving > 50,
+        "too few moving outputs ({moving}): the test would be vacuous"
+    );
+    assert!(
+        zero_for_obstacle > 0,
+        "no obstacle stop in real scenes: the test would be vacuous"
+    );
 }
 
 fn small_input(dir: &Path) -> Option<PathBuf> {
@@ -238,7 +299,9 @@ fn small_input(dir: &Path) -> Option<PathBuf> {
 #[test]
 fn replay_binary_is_deterministic_and_prints_a_summary() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let Some(input) = small_input(dir.path()) else { return };
+    let Some(input) = small_input(dir.path()) else {
+        return;
+    };
     let params = dir.path().join("p.yaml");
     std::fs::write(&params, include_str!("../../../params/leo.yaml")).expect("params");
     let mut outputs = Vec::new();
@@ -257,8 +320,15 @@ fn replay_binary_is_deterministic_and_prints_a_summary() {
             .output()
             .expect("run");
         let stdout = String::from_utf8_lossy(&run.stdout);
-        assert!(run.status.success(), "{stdout}{}", String::from_utf8_lossy(&run.stderr));
-        assert!(stdout.contains("collision_gate replay ->") && stdout.contains("/cmd_vel"), "{stdout}");
+        assert!(
+            run.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert!(
+            stdout.contains("collision_gate replay ->") && stdout.contains("/cmd_vel"),
+            "{stdout}"
+        );
         outputs.push(std::fs::read(&out).expect("read"));
     }
     assert_eq!(outputs[0], outputs[1], "two replays differ");
@@ -273,8 +343,11 @@ fn replay_binary_is_deterministic_and_prints_a_summary() {
 fn replay_binary_rejects_bad_params_and_inputs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let params = dir.path().join("bad.yaml");
-    std::fs::write(&params, "collision_gate:\n  ros__parameters:\n    footprint: [0.0, 0.0, 1.0, 0.0, 2.0, 0.0]\n")
-        .expect("write");
+    std::fs::write(
+        &params,
+        "collision_gate:\n  ros__parameters:\n    footprint: [0.0, 0.0, 1.0, 0.0, 2.0, 0.0]\n",
+    )
+    .expect("write");
     let run = Command::new(env!("CARGO_BIN_EXE_collision_gate"))
         .args(["replay", "--input", "nope.mcap", "--output"])
         .arg(dir.path().join("o.mcap"))
