@@ -111,12 +111,22 @@ fn bag_bad_truncated_mcap_errors_at_a_record() {
 fn bag_bad_corrupted_chunk_names_the_chunk() {
     let Some(src) = real(SMALL_MCAP) else { return };
     let mut bytes = std::fs::read(&src).expect("read");
-    // Find the first chunk record (opcode 6 after the header record) and flip a byte in its
-    // compressed data: the summary is intact, so the indexed reader reads the broken chunk.
+    // Find the first chunk record (opcode 6 after the header record) and break the length of the
+    // first record inside it. This chunk is uncompressed with no CRC (rosbag2's default), so a
+    // flipped payload byte is undetectable by design; a broken record structure must be caught.
+    // The summary is intact, so the indexed reader reads the broken chunk.
     let header_len = u64::from_le_bytes(bytes[9..17].try_into().expect("len")) as usize;
     let chunk_at = 8 + 9 + header_len;
     assert_eq!(bytes[chunk_at], 0x06, "second record is a chunk");
-    bytes[chunk_at + 9 + 60] ^= 0xff;
+    // opcode + length, then start, end, uncompressed size, crc, compression string, records length
+    let compression_at = chunk_at + 9 + 28;
+    let compression_len = u32::from_le_bytes(
+        bytes[compression_at..compression_at + 4]
+            .try_into()
+            .expect("len"),
+    ) as usize;
+    let records_at = compression_at + 4 + compression_len + 8;
+    bytes[records_at + 1..records_at + 9].copy_from_slice(&u64::MAX.to_le_bytes());
     let e = read_all_bytes(bytes)
         .expect_err("corrupt chunk")
         .to_string();
@@ -206,7 +216,10 @@ fn bag_bad_schema_and_short_cdr_in_our_mcap() {
     );
     let e = bag.decode(&msgs[1]).expect_err("short").to_string();
     assert!(
-        e.contains("bad.mcap") && e.contains("record at byte") && e.contains("opcode 0x06"),
+        e.contains("bad.mcap")
+            && e.contains("record at byte")
+            && e.contains("opcode 0x05 Message")
+            && e.contains("of the decompressed chunk"),
         "{e}"
     );
     assert!(

@@ -297,6 +297,7 @@ fn bag_roundtrip_writer_is_deterministic() {
         "{yaml}"
     );
     let bag = Bag::open(&d).expect("open dir");
-    assert_eq!(bag.info().message_count, 9);
+    // typed_messages writes 4 strings, 2 scans, 1 twist and 1 TF message
+    assert_eq!(bag.info().message_count, 8);
     assert_eq!(bag.info().ros_distro.as_deref(), Some("jazzy"));
 }

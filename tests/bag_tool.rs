@@ -14,7 +14,9 @@ fn secs(v: &serde_json::Value, key: &str) -> f64 {
 }
 
 fn f(v: &serde_json::Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or_else(|| panic!("{key} is a number in {v}"))
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is a number in {v}"))
 }
 
 #[test]
@@ -26,11 +28,21 @@ fn office_bag_reads_in_rosbags_and_keeps_its_timeline() {
         .arg(&bag)
         .output()
         .expect("python runs");
-    assert!(out.status.success(), "oracle failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "oracle failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let o: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
 
     // Topics, counts, types, QoS, as rosbags sees them; every message decodes in mcap-ros2-support.
-    let counts = [("/scan", 300), ("/odom", 601), ("/tf", 601), ("/tf_static", 1), ("/cmd_vel_nav", 451)];
+    let counts = [
+        ("/scan", 300),
+        ("/odom", 601),
+        ("/tf", 601),
+        ("/tf_static", 1),
+        ("/cmd_vel_nav", 451),
+    ];
     for (topic, n) in counts {
         assert_eq!(o["counts"][topic].as_u64(), Some(n), "{topic}");
     }
@@ -51,7 +63,10 @@ fn office_bag_reads_in_rosbags_and_keeps_its_timeline() {
         assert!((f(s, "range_min") - 0.01).abs() < 1e-6 && f(s, "range_max") == 64.0);
     }
     for pair in scans.windows(2) {
-        assert!((secs(&pair[1], "stamp_ns") - secs(&pair[0], "stamp_ns") - 0.1).abs() < 1e-6, "10 Hz");
+        assert!(
+            (secs(&pair[1], "stamp_ns") - secs(&pair[0], "stamp_ns") - 0.1).abs() < 1e-6,
+            "10 Hz"
+        );
     }
 
     // Timeline (scan stamps): 0-3 s nothing within 3 m ahead (±10°); 3-8 s the box, 0.295 m ahead
@@ -63,7 +78,10 @@ fn office_bag_reads_in_rosbags_and_keeps_its_timeline() {
         if t < 3.0 || (8.0..17.0).contains(&t) {
             assert!(ahead > 3.0, "t = {t}: {ahead} m ahead, want clear");
         } else if (3.2..8.0).contains(&t) {
-            assert!((0.24..0.30).contains(&ahead), "t = {t}: box at {ahead} m, want ~0.295 m");
+            assert!(
+                (0.24..0.30).contains(&ahead),
+                "t = {t}: box at {ahead} m, want ~0.295 m"
+            );
         }
     }
 
@@ -74,10 +92,17 @@ fn office_bag_reads_in_rosbags_and_keeps_its_timeline() {
         assert_eq!(od["child_frame_id"], "base_footprint");
         if (3.2..8.0).contains(&t) {
             assert_eq!(f(od, "v"), 0.0, "t = {t}");
-            assert!((f(od, "x") - 0.58).abs() < 0.005, "t = {t}: x = {}", f(od, "x"));
+            assert!(
+                (f(od, "x") - 0.58).abs() < 0.005,
+                "t = {t}: x = {}",
+                f(od, "x")
+            );
         }
         if t >= 29.0 {
-            assert!(f(od, "y") > 1.2 + 0.352 && (f(od, "yaw") - std::f64::consts::FRAC_PI_2).abs() < 0.02);
+            assert!(
+                f(od, "y") > 1.2 + 0.352
+                    && (f(od, "yaw") - std::f64::consts::FRAC_PI_2).abs() < 0.02
+            );
         }
     }
     for c in o["cmd"].as_array().expect("cmd") {

@@ -16,7 +16,10 @@ pub fn oracles_required() -> bool {
 }
 
 fn missing(what: &str) -> Option<PathBuf> {
-    assert!(!oracles_required(), "{what} (STE_REQUIRE_ORACLES=1, so this fails)");
+    assert!(
+        !oracles_required(),
+        "{what} (STE_REQUIRE_ORACLES=1, so this fails)"
+    );
     println!("SKIP: {what}");
     None
 }
@@ -29,7 +32,10 @@ pub fn python() -> Option<PathBuf> {
     if p.exists() {
         Some(p)
     } else {
-        missing(&format!("python oracle venv absent at {} (run scripts/setup)", p.display()))
+        missing(&format!(
+            "python oracle venv absent at {} (run scripts/setup)",
+            p.display()
+        ))
     }
 }
 
