@@ -11,6 +11,7 @@ use ste_rosbag::{Bag, BagWriter, Error, Filter, QosProfile, Schema, TopicSpec, W
 use crate::support;
 
 /// Open, list and decode everything; the first error, if any.
+#[allow(clippy::result_large_err)] // the error carries its file and record location by design
 fn read_all(path: &Path) -> Result<usize, Error> {
     let bag = Bag::open(path)?;
     let mut n = 0;
@@ -22,6 +23,7 @@ fn read_all(path: &Path) -> Result<usize, Error> {
     Ok(n)
 }
 
+#[allow(clippy::result_large_err)]
 fn read_all_bytes(bytes: Vec<u8>) -> Result<usize, Error> {
     let bag = Bag::from_mcap_bytes("mem.mcap", bytes)?;
     let mut n = 0;

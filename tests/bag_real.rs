@@ -264,7 +264,7 @@ fn bag_real_directories_match_their_files() {
                 from_files.push((m.topic.to_string(), m.log_time_ns, m.data));
             }
         }
-        from_files.sort_by(|a, b| a.1.cmp(&b.1));
+        from_files.sort_by_key(|a| a.1);
         let mut ours = Vec::new();
         for m in bag.messages(&Filter::all()).expect("messages") {
             let m = m.expect("message");

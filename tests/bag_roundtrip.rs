@@ -92,8 +92,10 @@ fn typed_messages(w: &mut BagWriter) {
     tw.angular.z = -1.5;
     w.write("/cmd_vel", t0 + 5, &tw).expect("write");
     let mut tf = tf2_msgs::TFMessage::default();
-    let mut t = geometry_msgs::TransformStamped::default();
-    t.child_frame_id = "base_link".into();
+    let mut t = geometry_msgs::TransformStamped {
+        child_frame_id: "base_link".into(),
+        ..Default::default()
+    };
     t.header.frame_id = "odom".into();
     t.transform.rotation.w = 1.0;
     tf.transforms = vec![t.clone(), t];

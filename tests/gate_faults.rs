@@ -93,8 +93,8 @@ fn zero_from(log: &[(f64, Velocity, GateReason)], from: f64, until: f64) -> (f64
 
 fn moving_at(log: &[(f64, Velocity, GateReason)], at: f64) -> bool {
     log.iter()
-        .filter(|(now, _, _)| *now <= at + 1e-9)
-        .last()
+        .rev()
+        .find(|(now, _, _)| *now <= at + 1e-9)
         .is_some_and(|(_, v, _)| v.linear > 0.0)
 }
 
@@ -106,7 +106,7 @@ fn gate_fault_stale_scan_then_recovery() {
         &mut gate,
         5.0,
         CommandSource::CmdVelIn,
-        |now| (now < 1.0 || now >= 3.0).then(clear_scan),
+        |now| (!(1.0..3.0).contains(&now)).then(clear_scan),
         |_| Some(0.2),
         |_| false,
     );
@@ -151,7 +151,7 @@ fn gate_fault_stale_command_then_recovery() {
         4.0,
         CommandSource::CmdVelIn,
         |_| Some(clear_scan()),
-        |now| (now < 1.0 || now >= 2.5).then_some(0.2),
+        |now| (!(1.0..2.5).contains(&now)).then_some(0.2),
         |_| false,
     );
     let (at, reason) = zero_from(&log, 0.9, 2.5);
@@ -174,7 +174,7 @@ fn gate_fault_silent_and_dead_navigator() {
         CommandSource::CmdVelIn,
         |_| Some(clear_scan()),
         |_| Some(0.2),
-        |now| now < 1.0 || now >= 2.5,
+        |now| !(1.0..2.5).contains(&now),
     );
     assert!(moving_at(&log, 0.95));
     let (at, reason) = zero_from(&log, 0.9 + p.navigator_timeout, 2.5);
@@ -295,7 +295,8 @@ fn gate_fault_scan_geometry_or_frame_change_then_recovery() {
 
 #[test]
 fn gate_bad_scans_give_named_fault_and_zero() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut Scan)>)> = vec![
+    type Mutation = Box<dyn Fn(&mut Scan)>;
+    let cases: Vec<(&str, Mutation)> = vec![
         ("zero beams", Box::new(|s: &mut Scan| s.ranges.clear())),
         (
             "mismatched lengths",

@@ -233,7 +233,7 @@ fn model_spec_and_inputs_are_checked() {
         Model::load(&path, minilm_spec(), EngineKind::Tract, Some("xyz")),
         Err(InferError::BadChecksumList { .. })
     ));
-    #[cfg(not(feature = "ort"))]
+    // the root test binary builds ste-infer without the `ort` feature
     assert!(matches!(
         Model::load(&path, minilm_spec(), EngineKind::Ort, None),
         Err(InferError::EngineUnavailable(EngineKind::Ort)) | Err(InferError::MissingFile { .. })
