@@ -5,11 +5,14 @@ usage: node_rclpy.py CASE PEER [PEER ARGS...]
   graph     node name/namespace/topic types, parameter services, /rosout, remapping, SIGTERM zero
   simtime   -p use_sim_time:=true follows /clock; setting it false returns to system time
   connect   expect the String to get through (domain test);  noconnect: expect it not to
+  stream    PEER is `ste_node_peer bench-flood image SECS HZ`: every 640x480 rgb8 image arrives
+            (reliable), in order, with exact bytes (run with params/fastdds_large_data.xml)
 Exit 0 on success; an AssertionError names the first difference.
 """
 import array
 import os
 import signal
+import subprocess
 import sys
 import time
 
@@ -24,7 +27,7 @@ from rcl_interfaces.msg import Log, Parameter, ParameterValue, ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 
 sys.path.insert(0, os.path.dirname(__file__))
-from node_common import Peer, diff, samples  # noqa: E402
+from node_common import H, W, Peer, diff, samples  # noqa: E402
 
 TYPES = {"scan": LaserScan, "image_rgb": Image, "image_depth": Image, "odom": Odometry,
          "string": String, "twist": Twist, "twist_stamped": TwistStamped, "pose": PoseStamped,
@@ -128,6 +131,8 @@ def case_graph(node, peer, ns, name):
     for t, ty in want.items():
         assert topics.get(t) == [ty], (t, topics.get(t), topics)
     assert f"{ns}/rs2py/string" not in topics, "remapped topic still under its old name"
+    # /clock (the node subscribes it for use_sim_time) has exactly the type ROS 2 publishes there
+    assert topics.get("/clock") == ["rosgraph_msgs/msg/Clock"], ("/clock", topics.get("/clock"))
     end = time.time() + 10
     while time.time() < end:
         pubs = dict(node.get_publisher_names_and_types_by_node(name, ns))
@@ -253,10 +258,55 @@ def case_simtime(node, peer, ns, name):
     print("ok simtime", flush=True)
 
 
+def case_stream(node, peer_argv):
+    secs, hz = float(peer_argv[-2]), float(peer_argv[-1])
+    expect = round(secs * hz)
+    want = bytes(i % 251 for i in range(W * H * 3))
+    got, bad = [], []
+
+    def cb(m):
+        got.append(int(m.header.frame_id))
+        if (m.height, m.width, m.encoding, m.step) != (H, W, "rgb8", W * 3) or bytes(m.data) != want:
+            bad.append(m.header.frame_id)
+
+    node.create_subscription(Image, "/bench_image", cb, RELIABLE)
+    p = subprocess.Popen(peer_argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        end = time.time() + 60 + secs
+        while p.poll() is None and time.time() < end:  # spin while it floods: our history is keep last 10
+            rclpy.spin_once(node, timeout_sec=0.005)
+        out = p.stdout.read() if p.poll() is not None else ""
+        while True:  # the reliable tail may still be in flight
+            n = len(got)
+            end = time.time() + 1.0
+            while time.time() < end:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            if len(got) == n:
+                break
+    finally:
+        if p.poll() is None:
+            p.kill()
+    sent = int(out.split()[-1]) if out.startswith("SENT") else -1
+    assert p.returncode == 0, f"flood exited {p.returncode}: {out}"
+    assert sent == expect or abs(sent - expect) <= 1, f"flood sent {sent}, expected about {expect}"
+    assert not bad, f"images with wrong content: {bad[:5]}"
+    assert got == list(range(sent)), \
+        f"received {len(got)} of {sent}; missing {sorted(set(range(sent)) - set(got))[:10]}"
+    print(f"ok rust->rclpy image stream {len(got)}/{sent} at {hz:g} Hz", flush=True)
+
+
 def main():
     case, peer_argv = sys.argv[1], sys.argv[2:]
     rclpy.init(args=["oracle"])  # not sys.argv: the peer's --ros-args must not rename us
     node = rclpy.create_node("oracle")
+    if case == "stream":
+        try:
+            case_stream(node, peer_argv)
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()
+        print("PASS", flush=True)
+        return
     env = None
     if os.environ.get("PEER_ROS_DOMAIN_ID"):
         env = dict(os.environ, ROS_DOMAIN_ID=os.environ["PEER_ROS_DOMAIN_ID"])

@@ -216,3 +216,35 @@ fn cyclone_every_type_both_directions_and_malformed_dropped() {
     }
     assert!(out.contains("ok malformed dropped and counted"));
 }
+
+/// Rust → rclpy (Fast DDS, over UDP: no shared memory between the two stacks) 640×480 rgb8 images,
+/// reliable, at a camera rate: every image arrives in order with exact bytes when the Fast DDS
+/// reader uses the shipped `params/fastdds_large_data.xml` (4 MiB socket buffers). Without it
+/// Fast DDS keeps the kernel's default receive buffer and drops most of each fragment burst.
+#[test]
+fn rclpy_receives_every_image_at_camera_rate_with_shipped_profile() {
+    let (Some(py), Some(())) = (python(), netns_ok()) else {
+        return;
+    };
+    let profile = repo_root()
+        .join("params/fastdds_large_data.xml")
+        .display()
+        .to_string();
+    let out = run_ok(
+        &s(&[
+            &py.display().to_string(),
+            &oracle("node_rclpy.py"),
+            "stream",
+            &peer(),
+            "bench-flood",
+            "image",
+            "2",
+            "30",
+        ]),
+        &[
+            ("FASTRTPS_DEFAULT_PROFILES_FILE", &profile),
+            ("FASTDDS_DEFAULT_PROFILES_FILE", &profile),
+        ],
+    );
+    assert!(out.contains("ok rust->rclpy image stream 60/60"), "{out}");
+}

@@ -9,8 +9,9 @@
 //!   once started. On SIGINT/SIGTERM it publishes a zero Twist on `cmd_vel` and prints `ZERO`.
 //! - `ste_node_peer shm-send <service> <n> <period_ms>`: sends `n` [`Heartbeat`]s then idles.
 //! - `ste_node_peer bench-echo`: echoes `ping` (Twist) to `pong` (latency benchmark).
-//! - `ste_node_peer bench-ping <n>`, `bench-flood <scan|image> <secs>`, `bench-sink <scan|image>`:
-//!   latency / throughput probes (see `tests/oracles/node_bench.py`).
+//! - `ste_node_peer bench-ping <n>`, `bench-flood <scan|image> <secs> <hz>`, `bench-sink <scan|image>`:
+//!   latency / throughput probes (see `tests/oracles/node_bench.py`); flood puts its sequence
+//!   number in `header.frame_id`.
 
 use std::io::{BufRead, Write};
 use std::time::Duration;
@@ -399,9 +400,11 @@ mod bench {
                     std::thread::sleep(Duration::from_millis(10));
                 }
                 std::thread::sleep(Duration::from_millis(500));
-                let m = $make;
+                let mut m = $make;
                 let start = Instant::now();
                 while start.elapsed().as_secs_f64() < secs {
+                    // the sequence number in frame_id lets a sink find gaps and reordering
+                    m.header.frame_id = sent.to_string();
                     p.publish(m.clone())?;
                     sent += 1;
                     if rate > 0.0 {
