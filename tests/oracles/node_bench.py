@@ -4,13 +4,29 @@ Run inside a private network namespace, with a release peer:
   unshare -n sh -c 'ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo;
     exec .venv/bin/python tests/oracles/node_bench.py run target/release/ste_node_peer'
 Roles (used by `run`): echo | ping N | flood KIND SECS RATE | sink KIND.
-Prints a markdown table; rclpy<->rclpy in the same run is the baseline.
+Prints a markdown table; rclpy<->rclpy in the same run is the baseline, twice: with Fast DDS's
+default transports (shared memory between the two Python processes) and with UDP only (the
+transport every RustDDS pair uses; tests/oracles/data/fastdds_udp_only.xml). Rows marked "large-data
+profile" run the Fast DDS side with params/fastdds_large_data.xml (4 MiB socket buffers).
 """
+import os
 import subprocess
 import sys
 import time
 
-N = int(__import__("os").environ.get("BENCH_N", "2000"))
+N = int(os.environ.get("BENCH_N", "2000"))
+HERE = os.path.dirname(os.path.abspath(__file__))
+UDP_ONLY = os.path.join(HERE, "data", "fastdds_udp_only.xml")
+LARGE = os.path.join(HERE, "..", "..", "params", "fastdds_large_data.xml")
+
+
+def fastdds_env(profile):
+    env = dict(os.environ)
+    for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        env.pop(k, None)
+        if profile:
+            env[k] = profile
+    return env
 SECS = 3.0
 
 
@@ -132,9 +148,9 @@ def role_sink(kind):
     print(f"RATE {(st['n'] - 1) / dt:.1f} {st['bytes'] / dt / 1e6:.2f} {st['n']}", flush=True)
 
 
-def start(argv):
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    return p
+def start(argv, profile=None):
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=fastdds_env(profile))
 
 
 def wait_line(p, prefix, timeout=60):
@@ -155,24 +171,31 @@ def run(peer):
     pyr = {"echo": py + ["echo"], "ping": py + ["ping", str(N)],
            "flood": lambda k, r: py + ["flood", k, str(SECS), str(r)], "sink": lambda k: py + ["sink", k]}
     rows = []
-    for name, echo, ping in [("Rust ping → Rust echo", rust, rust), ("Rust ping → rclpy echo", pyr, rust),
-                             ("rclpy ping → Rust echo", rust, pyr), ("rclpy ping → rclpy echo (baseline)", pyr, pyr)]:
-        e = start(echo["echo"])
+    for name, echo, ping, prof in [
+            ("Rust ping → Rust echo", rust, rust, None), ("Rust ping → rclpy echo", pyr, rust, None),
+            ("rclpy ping → Rust echo", rust, pyr, None),
+            ("rclpy ping → rclpy echo (baseline, shared memory)", pyr, pyr, None),
+            ("rclpy ping → rclpy echo (baseline, UDP only)", pyr, pyr, UDP_ONLY)]:
+        e = start(echo["echo"], prof)
         wait_line(e, "READY")
-        p = start(ping["ping"])
+        p = start(ping["ping"], prof)
         r = wait_line(p, "RTT", timeout=300)
         p.wait()
         e.kill()
         e.wait()
-        print(name, r, flush=True)
         rows.append(("latency", name, f"p50 {r[1]} µs, p99 {r[2]} µs, mean {r[3]} µs (n={r[4]})"))
         print(rows[-1], flush=True)
+    pairs = [("Rust → Rust", rust, rust, None), ("Rust → rclpy", rust, pyr, None),
+             ("Rust → rclpy, large-data profile", rust, pyr, LARGE), ("rclpy → Rust", pyr, rust, None),
+             ("rclpy → rclpy (baseline, shared memory)", pyr, pyr, None),
+             ("rclpy → rclpy (baseline, UDP only)", pyr, pyr, UDP_ONLY)]
     for kind, rate in [("scan", 1000), ("scan", 0), ("image", 60), ("image", 0)]:
-        for name, src, dst in [("Rust → Rust", rust, rust), ("Rust → rclpy", rust, pyr),
-                               ("rclpy → Rust", pyr, rust), ("rclpy → rclpy (baseline)", pyr, pyr)]:
-            s = start(dst["sink"](kind))
+        for name, src, dst, prof in pairs:
+            if kind == "scan" and prof == LARGE:
+                continue
+            s = start(dst["sink"](kind), prof)
             wait_line(s, "READY")
-            f = start(src["flood"](kind, rate))
+            f = start(src["flood"](kind, rate), prof)
             sent = wait_line(f, "SENT", timeout=120)[1]
             r = wait_line(s, "RATE", timeout=120)
             f.wait()
