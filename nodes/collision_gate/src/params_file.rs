@@ -1,5 +1,6 @@
 //! Loading `GateParams` from a ROS 2 params file: the block `collision_gate:` (or `/**:`), key
-//! `ros__parameters`, deserialised with unknown keys rejected, then validated.
+//! `ros__parameters`, deserialised with unknown keys rejected, then validated. The live node's own
+//! keys ([`crate::live::NODE_PARAM_KEYS`]) are accepted and ignored here.
 
 use std::path::Path;
 
@@ -60,6 +61,13 @@ pub fn parse_params(text: &str, path: &str) -> Result<GateParams, ParamsFileErro
             "`{NODE_NAME}` block has no `ros__parameters` map"
         )));
     };
+    let mut ros = ros;
+    if let Some(m) = ros.as_mapping_mut() {
+        // the live node's own keys (iceoryx2 intent service, ...) are not the core's
+        for k in crate::live::NODE_PARAM_KEYS {
+            m.remove(*k);
+        }
+    }
     let params: GateParams = serde_yaml::from_value(ros).map_err(|e| shape(e.to_string()))?;
     params
         .validate()
@@ -109,5 +117,14 @@ mod tests {
         )
         .expect_err("unknown");
         assert!(e.to_string().contains("bogus"), "{e}");
+    }
+
+    #[test]
+    fn live_node_keys_are_not_core_keys() {
+        let text = "collision_gate:\n  ros__parameters:\n    navigator_intent_service: \"x/y\"\n    navigator_poll_period: 0.02\n";
+        assert_eq!(
+            parse_params(text, "n.yaml").expect("node keys"),
+            GateParams::default()
+        );
     }
 }

@@ -1,6 +1,8 @@
-//! `collision_gate --ros-args --params-file params/leo.yaml` live on DDS against an rclpy peer, inside
-//! a private network namespace: passes a clear command, stops for an obstacle, publishes zero on
-//! SIGTERM (oracle: `tests/oracles/node_gate_live.py`).
+//! `collision_gate --ros-args --params-file params/leo.yaml` live on DDS against rclpy (and Cyclone
+//! DDS for `/collision_gate/state`), each test inside a private network namespace of its own:
+//! pass, stop, zero on SIGTERM (`tests/oracles/node_gate_live.py`); an obstacle ahead within one scan
+//! period, state and diagnostics, stale scan (`node_gate_dds.py`); the navigator's iceoryx2 intent,
+//! its `kill -9` and its silence (`node_gate_intent.py`).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -17,24 +19,27 @@ fn skip(why: &str) {
     println!("SKIP: {why}");
 }
 
-#[test]
-fn live_gate_passes_stops_and_zeroes_on_sigterm() {
+/// Runs `tests/oracles/<script>` with `args` under rclpy inside a fresh network namespace; None
+/// (after printing SKIP) when rclpy or `unshare -n` is unavailable.
+fn run_oracle(script: &str, args: &[PathBuf]) -> Option<String> {
     let py = std::env::var_os("STE_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join(".venv/bin/python"));
     let has_rclpy = Command::new(&py)
-        .args(["-c", "import rclpy"])
+        .args(["-c", "import rclpy, cyclonedds"])
         .output()
         .is_ok_and(|o| o.status.success());
     if !has_rclpy {
-        return skip("rclpy not importable from the oracle venv");
+        skip("rclpy or cyclonedds not importable from the oracle venv");
+        return None;
     }
     let netns = Command::new("unshare")
         .args(["-n", "true"])
         .output()
         .is_ok_and(|o| o.status.success());
     if !netns {
-        return skip("cannot create a network namespace (unshare -n)");
+        skip("cannot create a network namespace (unshare -n)");
+        return None;
     }
     let o = Command::new("unshare")
         .args([
@@ -45,16 +50,76 @@ fn live_gate_passes_stops_and_zeroes_on_sigterm() {
             "sh",
         ])
         .arg(&py)
-        .arg(root().join("tests/oracles/node_gate_live.py"))
-        .arg(env!("CARGO_BIN_EXE_collision_gate"))
-        .arg(root().join("params/leo.yaml"))
+        .arg(root().join("tests/oracles").join(script))
+        .args(args)
         .env_remove("ROS_DOMAIN_ID")
         .output()
         .expect("run unshare");
-    let out = String::from_utf8_lossy(&o.stdout);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{out}\n--- stderr ---\n{err}");
+    println!("{out}");
+    Some(out)
+}
+
+fn gate() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_collision_gate"))
+}
+
+fn leo() -> PathBuf {
+    root().join("params/leo.yaml")
+}
+
+#[test]
+fn live_gate_passes_stops_and_zeroes_on_sigterm() {
+    let Some(out) = run_oracle("node_gate_live.py", &[gate(), leo()]) else {
+        return;
+    };
     for k in ["ok pass", "ok stop", "ok shutdown zero", "PASS"] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}
+
+/// Issue 4's DDS check: rclpy publishes /scan best effort at 10 Hz and /cmd_vel_nav, reads
+/// /cmd_vel: an obstacle appearing ahead (outside the footprint, inside the braking distance) stops
+/// forward motion within one scan period; /collision_gate/state and /diagnostics say why; a stale
+/// scan gives zero within source_timeout + one control period.
+#[test]
+fn obstacle_ahead_stops_within_one_scan_period_and_stale_scan_zeroes() {
+    let Some(out) = run_oracle("node_gate_dds.py", &[gate(), leo()]) else {
+        return;
+    };
+    for k in [
+        "ok pass",
+        "ok stop within",
+        "ok state STOP `collision",
+        "ok diagnostics WARN `collision",
+        "ok resume",
+        "ok stale scan",
+        "PASS",
+    ] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}
+
+/// The navigator's iceoryx2 intent across processes (`collision_gate_peer intents`): passes gated;
+/// `kill -9` of the sender → zero and `navigator_dead`; a new heartbeat-only sender revives it;
+/// silence → zero within navigator_timeout + one control period and `navigator_silent`.
+#[test]
+fn navigator_intent_passes_and_death_or_silence_zeroes() {
+    let peer = PathBuf::from(env!("CARGO_BIN_EXE_collision_gate_peer"));
+    let Some(out) = run_oracle("node_gate_intent.py", &[gate(), peer, leo()]) else {
+        return;
+    };
+    for k in [
+        "ok intent passes gated",
+        "ok kill -9: zero",
+        "`navigator_dead",
+        "ok heartbeat",
+        "ok silent: zero",
+        "`navigator_silent",
+        "PASS",
+    ] {
         assert!(out.contains(k), "{k}: {out}");
     }
 }

@@ -1,0 +1,207 @@
+//! The navigator's velocity intent over iceoryx2, and how its samples and its liveness become gate
+//! inputs.
+//!
+//! The navigator (a process of ours on the same host) sends [`NavigatorIntent`]s on the iceoryx2
+//! service named by the node parameter `navigator_intent_service` (default
+//! [`DEFAULT_SERVICE`]; empty disables it) with [`ste_node::shm::ShmSender`]. The gate polls a
+//! [`ste_node::shm::ShmReceiver`] and feeds the core through [`IntentTracker::inputs`]:
+//!
+//! | received / judged | gate input |
+//! |---|---|
+//! | a [`NavigatorIntent::KIND_VELOCITY`] sample | `Command { source: Navigator, velocity }` (also refreshes the navigator) |
+//! | a [`NavigatorIntent::KIND_HEARTBEAT`] sample | `NavigatorHeartbeat` (alive, no motion of its own: `/cmd_vel_nav` may pass) |
+//! | `Liveness::SenderDied` / `SenderLeft` after the sender was seen | `NavigatorDead` (once per loss) |
+//! | `Liveness::Silent` | nothing: the core's `navigator_timeout` fires from the last sample |
+//! | `Liveness::Alive` without a sample, `NoSender` | nothing |
+//!
+//! An `Alive` poll without a sample only says that a sample arrived within the receiver's silence
+//! window; feeding it as a heartbeat at the poll time would postpone the core's silence judgement
+//! past the last sample, so only samples refresh the navigator.
+//!
+//! # Does not
+//! - judge staleness by `stamp_ns` (the sender's clock may differ under sim time; the core times
+//!   intents by arrival);
+//! - poll or own the receiver (the live driver does, on its own thread).
+
+use iceoryx2::prelude::ZeroCopySend;
+use ste_gate::{CommandSource, GateInput, Velocity};
+use ste_node::shm::Liveness;
+
+/// Default iceoryx2 service of the navigator's intent.
+pub const DEFAULT_SERVICE: &str = "ste_vln/navigator/intent";
+
+/// One navigator sample: a velocity intent or a bare heartbeat. Fixed-size, `#[repr(C)]`, the same
+/// layout and type name (`ste_vln::NavigatorIntent`) in every binary that uses the service.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("ste_vln::NavigatorIntent")]
+pub struct NavigatorIntent {
+    /// Sender's time of the sample, ns (informational).
+    pub stamp_ns: i64,
+    /// m/s, forward positive.
+    pub linear_x: f64,
+    /// rad/s, counter-clockwise positive.
+    pub angular_z: f64,
+    /// Sender's sequence number.
+    pub seq: u64,
+    /// [`NavigatorIntent::KIND_VELOCITY`] or [`NavigatorIntent::KIND_HEARTBEAT`].
+    pub kind: u32,
+    /// Zero (keeps the layout explicit; room for flags).
+    pub reserved: u32,
+}
+
+impl NavigatorIntent {
+    /// A velocity intent: the navigator wants `(linear_x, angular_z)`.
+    pub const KIND_VELOCITY: u32 = 0;
+    /// Alive, no velocity of its own (the navigator is idle; other sources may drive).
+    pub const KIND_HEARTBEAT: u32 = 1;
+
+    /// A velocity intent.
+    pub fn velocity(stamp_ns: i64, seq: u64, linear_x: f64, angular_z: f64) -> Self {
+        Self {
+            stamp_ns,
+            linear_x,
+            angular_z,
+            seq,
+            kind: Self::KIND_VELOCITY,
+            reserved: 0,
+        }
+    }
+
+    /// A bare heartbeat.
+    pub fn heartbeat(stamp_ns: i64, seq: u64) -> Self {
+        Self {
+            stamp_ns,
+            linear_x: 0.0,
+            angular_z: 0.0,
+            seq,
+            kind: Self::KIND_HEARTBEAT,
+            reserved: 0,
+        }
+    }
+}
+
+/// Turns polled samples and liveness into gate inputs (see the module table).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct IntentTracker {
+    seen: bool,
+    lost: bool,
+    unknown_kind: u64,
+}
+
+impl IntentTracker {
+    /// A tracker that has seen no sender yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Samples with an unknown `kind`, dropped so far.
+    pub fn unknown_kind(&self) -> u64 {
+        self.unknown_kind
+    }
+
+    /// The inputs for one poll: its samples in order, then a loss report if the sender is gone.
+    /// A dead sender left over from before this gate saw any sender is not reported (its stale
+    /// resources are only cleaned up).
+    pub fn inputs(&mut self, samples: &[NavigatorIntent], live: Liveness) -> Vec<GateInput> {
+        let mut out = Vec::with_capacity(samples.len() + 1);
+        let mut beat = false;
+        for s in samples {
+            match s.kind {
+                NavigatorIntent::KIND_VELOCITY => out.push(GateInput::Command {
+                    source: CommandSource::Navigator,
+                    velocity: Velocity::new(s.linear_x, s.angular_z),
+                }),
+                NavigatorIntent::KIND_HEARTBEAT => beat = true,
+                k => {
+                    self.unknown_kind += 1;
+                    tracing::warn!(
+                        kind = k,
+                        seq = s.seq,
+                        "navigator sample of unknown kind dropped"
+                    );
+                }
+            }
+        }
+        if beat {
+            out.push(GateInput::NavigatorHeartbeat);
+        }
+        match live {
+            Liveness::SenderDied | Liveness::SenderLeft => {
+                if self.seen && !self.lost {
+                    tracing::warn!(?live, "navigator lost");
+                    self.lost = true;
+                    out.push(GateInput::NavigatorDead);
+                }
+            }
+            Liveness::Alive | Liveness::Silent { .. } => {
+                self.seen = true;
+                self.lost = false;
+            }
+            Liveness::NoSender => {}
+        }
+        if !samples.is_empty() && !matches!(live, Liveness::SenderDied | Liveness::SenderLeft) {
+            self.seen = true;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_fixed() {
+        assert_eq!(std::mem::size_of::<NavigatorIntent>(), 40);
+        assert_eq!(std::mem::align_of::<NavigatorIntent>(), 8);
+    }
+
+    #[test]
+    fn samples_and_liveness_map_to_inputs() {
+        let mut t = IntentTracker::new();
+        // a stale dead sender before any was seen: not reported
+        assert!(t.inputs(&[], Liveness::SenderDied).is_empty());
+        assert!(t.inputs(&[], Liveness::NoSender).is_empty());
+        let v = NavigatorIntent::velocity(1, 0, 0.2, -0.1);
+        assert_eq!(
+            t.inputs(&[v], Liveness::Alive),
+            vec![GateInput::Command {
+                source: CommandSource::Navigator,
+                velocity: Velocity::new(0.2, -0.1)
+            }]
+        );
+        // Alive without samples and Silent feed nothing
+        assert!(t.inputs(&[], Liveness::Alive).is_empty());
+        assert!(t.inputs(&[], Liveness::Silent { for_s: 2.0 }).is_empty());
+        // heartbeats: one per poll
+        let h = NavigatorIntent::heartbeat(2, 1);
+        assert_eq!(
+            t.inputs(&[h, h], Liveness::Alive),
+            vec![GateInput::NavigatorHeartbeat]
+        );
+        // death: reported once, after the samples of the same poll
+        assert_eq!(
+            t.inputs(&[v], Liveness::SenderDied),
+            vec![
+                GateInput::Command {
+                    source: CommandSource::Navigator,
+                    velocity: Velocity::new(0.2, -0.1)
+                },
+                GateInput::NavigatorDead
+            ]
+        );
+        assert!(t.inputs(&[], Liveness::SenderDied).is_empty());
+        // a new sender, then it leaves normally
+        assert!(t.inputs(&[], Liveness::Alive).is_empty());
+        assert_eq!(
+            t.inputs(&[], Liveness::SenderLeft),
+            vec![GateInput::NavigatorDead]
+        );
+        // unknown kinds are dropped and counted
+        let mut bad = v;
+        bad.kind = 7;
+        assert!(t.inputs(&[bad], Liveness::Alive).is_empty());
+        assert_eq!(t.unknown_kind(), 1);
+    }
+}
