@@ -190,7 +190,16 @@ impl Drop for Kill {
     }
 }
 
+/// The 1-minute load average (`/proc/loadavg`), for the record.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().map(str::to_string))
+        .unwrap_or_else(|| "?".into())
+}
+
 fn bench(args: RosArgs) -> Result<()> {
+    let load_start = load_average();
     let prog = args.program.clone();
     let gate_bin = prog.get(1).context("collision_gate binary")?;
     let params = prog.get(2).context("params file")?;
@@ -340,6 +349,11 @@ fn bench(args: RosArgs) -> Result<()> {
     let mut bm = rtt.us.clone();
     bm.sort_by(f64::total_cmp);
     let med = |v: &[f64]| v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+    say(&format!(
+        "collision_gate DDS latency, {beams} beams, {n} samples per path, one in flight; load average {load_start} at start, {} at end",
+        load_average()
+    ));
+    say("");
     say("| path | samples | p50 µs | p99 µs | mean µs | max µs | lost |");
     say("|---|---|---|---|---|---|---|");
     for s in [
