@@ -3,6 +3,7 @@
 //! plus a table of missed collisions of each model against the 1 ms sampling oracle.
 //!
 //! Run: `cargo bench -p ste-gate --bench gate` (one core: `taskset -c 0 cargo bench ...`).
+//! `STE_GATE_BENCH_SKIP_MISSES=1` skips the missed-collision table (for profiling one bench).
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 use std::f64::consts::PI;
@@ -11,8 +12,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group};
 use ste_gate::geom::{first_contact_sampled, pose_on_arc};
 use ste_gate::{
-    CollisionGate, CommandSource, GateInput, GateParams, Scan, Shape, Time, Vec2, Velocity,
-    brake_decision,
+    CollisionGate, CommandSource, GateInput, GateParams, GridConfig, LocalGrid, Pose2, Scan, Shape,
+    Time, Vec2, Velocity, brake_decision,
 };
 
 /// A disc obstacle (base frame).
@@ -132,6 +133,21 @@ fn bench(c: &mut Criterion) {
                 velocity: Velocity::new(0.2, 0.2),
             },
         );
+        // Grid update alone (ray tracing + marking), same scan, same laser pose as the gate uses.
+        let p = GateParams::default();
+        let mut grid = LocalGrid::new(GridConfig {
+            resolution: p.grid_resolution,
+            size: p.grid_size,
+            decay_time: p.grid_decay_time,
+            block_below_range_min: p.block_below_range_min,
+        });
+        let laser = Pose2::new(p.laser_translation[0], p.laser_translation[1], p.laser_yaw);
+        g.bench_function("grid_update", |b| {
+            b.iter(|| {
+                now += 1_000_000;
+                black_box(grid.update(black_box(&scan), &laser, Vec2::default(), Time(now)))
+            })
+        });
         g.bench_function("scan_update_and_decision", |b| {
             b.iter(|| {
                 now += 1_000_000;
@@ -240,5 +256,7 @@ criterion_group!(benches, bench);
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
-    misses_table();
+    if std::env::var_os("STE_GATE_BENCH_SKIP_MISSES").is_none() {
+        misses_table();
+    }
 }

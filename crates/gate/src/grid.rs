@@ -6,10 +6,24 @@
 //! The window is a square of `size` m with cells of `resolution` m, axis-aligned in the odometry frame
 //! and re-centred on the robot before every update (like a Nav2 rolling-window costmap), so cells never
 //! rotate and motion between scans is compensated by the odometry pose alone. Each scan is applied in
-//! two passes: first every beam with a return clears the cells it passes through (ray tracing, exclusive
-//! of the hit cell), then every hit marks its cell occupied with the scan time. With `decay_time` > 0 an
-//! occupied cell not re-hit for that long no longer counts (moving obstacles). Cells that a ray never
-//! crossed stay unknown; unknown counts as free for the gate (the blind-sector rule covers the rear).
+//! two passes: first every cell that the segment of a beam with a return (laser to hit, the part
+//! inside the window) passes through becomes free, then every hit marks its cell occupied with the
+//! scan time (so the hit cell itself ends occupied). With `decay_time` > 0 an occupied cell not re-hit
+//! for that long no longer counts (moving obstacles). Cells that a ray never crossed stay unknown;
+//! unknown counts as free for the gate (the blind-sector rule covers the rear).
+//!
+//! # How the free cells are found (same set, less work)
+//! Segments are clipped to the window (Liang–Barsky) and walked with an exact integer
+//! Amanatides–Woo traversal in fixed point (2⁻²⁰ cell), without per-step bounds arithmetic. Near
+//! the laser neighbouring beams cross the same cells many times over, so where the beams are dense
+//! the middle of each beam is not walked: instead the cells whose centres lie inside the fan of
+//! triangles (laser, beam j at `m_j`, beam j+1 at `m_j`) are filled by scanline, with `m_j` the
+//! shorter of the two ranges, capped so that the chord is under one cell. Every such cell is crossed
+//! by beam j or j+1 (its centre is within half a cell of one of them, before that beam's end), and
+//! beam k skips only the part of its segment whose cells provably have their centres in the fan
+//! (all triangles within the angle a cell crossed there can subtend reach beyond it), so the union
+//! is exactly the set of cells crossed by the beams. `tests::fast_free_set_matches_dense_sampling`
+//! checks this against sampling every beam at 1/100 cell.
 
 use crate::geom::{Pose2, Vec2};
 use crate::scan::Scan;
@@ -18,6 +32,21 @@ use crate::time::Time;
 const UNKNOWN: u8 = 0;
 const FREE: u8 = 1;
 const OCCUPIED: u8 = 2;
+
+/// Fixed-point fraction bits of the traversal (cell units).
+const FRAC_BITS: u32 = 20;
+const ONE: i64 = 1 << FRAC_BITS;
+/// Largest window (cells per side) for the fixed-point traversal (|error terms| ≤ 2⁵⁶); larger
+/// windows (never from validated parameters, which allow 2000) use the f64 traversal.
+const MAX_FIXED_N: i64 = 1 << 16;
+/// Safety margin, cells, on every inequality of the fan fill.
+const FAN_EPS: f64 = 1e-6;
+/// Half a cell diagonal plus margin: a cell crossed at a point lies within this of its centre.
+const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2 + FAN_EPS;
+/// Distances (cells) from the laser before which every beam is walked; one level is picked per beam.
+const FAN_LEVELS: [f64; 4] = [1.0, 2.0, 4.0, 8.0];
+/// Beams are re-anchored on an exact `sin_cos` this often (between, the direction is rotated).
+const RESYNC: usize = 32;
 
 /// Grid settings (a view of the gate parameters).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +72,34 @@ pub struct ScanStats {
     pub no_return: usize,
 }
 
+/// Reused buffers of [`LocalGrid::update`]; not part of the grid's value (equal whatever they hold).
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    hits: Vec<(i64, i64)>,
+    /// Unit direction of each beam (odometry frame).
+    dirs: Vec<(f64, f64)>,
+    /// Range in cells of each beam that clears (a hit in [range_min, range_max]), else -1.
+    reach: Vec<f64>,
+    /// Fan triangle radius (cells) between beams j and j+1, 0 when not both clear.
+    tri: Vec<f64>,
+    /// Sliding-window minimum work arrays.
+    pre: Vec<f64>,
+    suf: Vec<f64>,
+    /// Per beam and level ℓ (`FAN_LEVELS`): the fan covers every cell the beam crosses between
+    /// `FAN_LEVELS[ℓ]` and this distance (cells); ≤ the level when it covers nothing.
+    skip: Vec<[f64; FAN_LEVELS.len()]>,
+    /// Scanline parity toggles (n × n) and per-row first toggle column / last toggle column.
+    toggles: Vec<u8>,
+    row_lo: Vec<i64>,
+    row_hi: Vec<i64>,
+}
+
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// The rolling grid. Plain data: `Clone + Debug + PartialEq`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocalGrid {
@@ -52,7 +109,7 @@ pub struct LocalGrid {
     origin: (i64, i64),
     cells: Vec<u8>,
     hit_ns: Vec<i64>,
-    scratch_hits: Vec<(i64, i64)>,
+    scratch: Scratch,
 }
 
 impl LocalGrid {
@@ -66,7 +123,7 @@ impl LocalGrid {
             origin: (-n / 2, -n / 2),
             cells: vec![UNKNOWN; len],
             hit_ns: vec![0; len],
-            scratch_hits: Vec::new(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -97,7 +154,8 @@ impl LocalGrid {
         (p.x / self.cfg.resolution, p.y / self.cfg.resolution)
     }
 
-    /// Moves the window so that `center` (odometry frame) is in its middle, keeping overlapping cells.
+    /// Moves the window so that `center` (odometry frame) is in its middle, keeping overlapping cells
+    /// (shifted in place, no allocation).
     pub fn recenter(&mut self, center: Vec2) {
         let (gx, gy) = self.global_cell(center);
         let new_origin = (
@@ -111,26 +169,40 @@ impl LocalGrid {
         let n = self.n;
         if dx.abs() >= n || dy.abs() >= n {
             self.cells.fill(UNKNOWN);
+            self.hit_ns.fill(0);
         } else {
-            let mut cells = vec![UNKNOWN; self.cells.len()];
-            let mut hits = vec![0; self.cells.len()];
-            for y in 0..n {
+            // New (x, y) = old (x + dx, y + dy). Rows are visited so that a source row is read
+            // before it is overwritten; within a row `copy_within` is a memmove.
+            let w = (n - dx.abs()) as usize;
+            let (src_x, dst_x) = if dx >= 0 {
+                (dx as usize, 0usize)
+            } else {
+                (0usize, (-dx) as usize)
+            };
+            let nu = n as usize;
+            let mut shift_row = |y: i64| {
+                let row = y as usize * nu;
                 let oy = y + dy;
                 if oy < 0 || oy >= n {
-                    continue;
+                    self.cells[row..row + nu].fill(UNKNOWN);
+                    self.hit_ns[row..row + nu].fill(0);
+                    return;
                 }
-                for x in 0..n {
-                    let ox = x + dx;
-                    if ox < 0 || ox >= n {
-                        continue;
-                    }
-                    let (to, from) = ((y * n + x) as usize, (oy * n + ox) as usize);
-                    cells[to] = self.cells[from];
-                    hits[to] = self.hit_ns[from];
-                }
+                let orow = oy as usize * nu;
+                self.cells
+                    .copy_within(orow + src_x..orow + src_x + w, row + dst_x);
+                self.hit_ns
+                    .copy_within(orow + src_x..orow + src_x + w, row + dst_x);
+                // The columns with no source.
+                let (lo, hi) = if dx >= 0 { (w, nu) } else { (0, dst_x) };
+                self.cells[row + lo..row + hi].fill(UNKNOWN);
+                self.hit_ns[row + lo..row + hi].fill(0);
+            };
+            if dy >= 0 {
+                (0..n).for_each(&mut shift_row);
+            } else {
+                (0..n).rev().for_each(&mut shift_row);
             }
-            self.cells = cells;
-            self.hit_ns = hits;
         }
         self.origin = new_origin;
     }
@@ -155,45 +227,117 @@ impl LocalGrid {
         let start = Vec2::new(laser_in_odom.x / res - ox, laser_in_odom.y / res - oy);
         let range_min = f64::from(scan.range_min);
         let range_max = f64::from(scan.range_max);
-        let mut hits = std::mem::take(&mut self.scratch_hits);
-        hits.clear();
+        let mut sc = std::mem::take(&mut self.scratch);
+        sc.hits.clear();
+        sc.dirs.clear();
+        sc.reach.clear();
         let base = f64::from(scan.angle_min) + laser_in_odom.yaw;
         let inc = f64::from(scan.angle_increment);
+        let (inc_s, inc_c) = inc.sin_cos();
+        let (mut s, mut c) = (0.0f64, 1.0f64);
         for (i, &r) in scan.ranges.iter().enumerate() {
+            if i % RESYNC == 0 {
+                (s, c) = (base + i as f64 * inc).sin_cos();
+            } else {
+                (s, c) = (s * inc_c + c * inc_s, c * inc_c - s * inc_s);
+            }
+            sc.dirs.push((c, s));
             let r = f64::from(r);
             if !r.is_finite() || r <= 0.0 || r > range_max {
                 stats.no_return += 1;
+                sc.reach.push(-1.0);
                 continue;
             }
             let below = r < range_min;
             if below && !self.cfg.block_below_range_min {
                 stats.no_return += 1;
+                sc.reach.push(-1.0);
                 continue;
             }
-            let (s, c) = (base + i as f64 * inc).sin_cos();
             let end = Vec2::new(start.x + r * c / res, start.y + r * s / res);
-            let cell = (end.x.floor() as i64, end.y.floor() as i64);
+            sc.hits.push((floor_i64(end.x), floor_i64(end.y)));
             if below {
                 stats.below_range_min += 1;
+                sc.reach.push(-1.0);
             } else {
                 stats.hits += 1;
-                self.trace_free(start, end, cell);
+                sc.reach.push(r / res);
             }
-            hits.push(cell);
         }
-        for &(ix, iy) in &hits {
+        if self.n <= MAX_FIXED_N {
+            let fan = plan_fan(&mut sc, inc);
+            // Pieces that start at the laser and end within the largest level stay inside the
+            // window when this disc does: no clipping needed for them.
+            let near = FAN_LEVELS[FAN_LEVELS.len() - 1] + 1.0;
+            let nf = self.n as f64;
+            let near_inside = start.x - near > 0.0
+                && start.y - near > 0.0
+                && start.x + near < nf
+                && start.y + near < nf;
+            let start_fixed = to_fixed(start);
+            let inside = |v: Vec2| v.x >= 0.0 && v.y >= 0.0 && v.x < nf && v.y < nf;
+            for k in 0..sc.dirs.len() {
+                let reach = sc.reach[k];
+                if reach < 0.0 {
+                    continue;
+                }
+                let (c, s) = sc.dirs[k];
+                let at = |t: f64| Vec2::new(start.x + t * c, start.y + t * s);
+                // Walk [0, reach] except the parts (a_ℓ, b_ℓ) the fan covers (each worth > 1 cell).
+                let mut done = 0.0f64;
+                if fan {
+                    for (&a, &b) in FAN_LEVELS.iter().zip(&sc.skip[k]) {
+                        if fmin(b, reach) - fmax(a, done) <= 1.0 {
+                            continue;
+                        }
+                        if a > done {
+                            if done == 0.0 && near_inside {
+                                dda_fixed(&mut self.cells, self.n, start_fixed, to_fixed(at(a)));
+                            } else {
+                                trace_fixed(&mut self.cells, self.n, at(done), at(a));
+                            }
+                        }
+                        done = b;
+                    }
+                }
+                if done < reach {
+                    let (p, q) = (at(done), at(reach));
+                    if inside(p) && inside(q) {
+                        dda_fixed(&mut self.cells, self.n, to_fixed(p), to_fixed(q));
+                    } else {
+                        trace_fixed(&mut self.cells, self.n, p, q);
+                    }
+                }
+            }
+            if fan {
+                fill_fan(&mut self.cells, self.n, start, &mut sc);
+            }
+        } else {
+            for k in 0..sc.dirs.len() {
+                let reach = sc.reach[k];
+                if reach >= 0.0 {
+                    let (c, s) = sc.dirs[k];
+                    let end = Vec2::new(start.x + reach * c, start.y + reach * s);
+                    self.trace_free_f64(start, end);
+                }
+            }
+        }
+        let stamp = now.nanos();
+        for &(ix, iy) in &sc.hits {
             if let Some(k) = self.index(ix, iy) {
                 self.cells[k] = OCCUPIED;
-                self.hit_ns[k] = now.nanos();
+                self.hit_ns[k] = stamp;
             }
         }
-        self.scratch_hits = hits;
+        self.scratch = sc;
         stats
     }
 
-    /// Amanatides–Woo traversal in local cell units from `a` to `b`, clearing cells before `end_cell`.
-    fn trace_free(&mut self, a: Vec2, b: Vec2, end_cell: (i64, i64)) {
+    /// Amanatides–Woo traversal in f64 from `a` to `b` (local cell units), clearing every cell in the
+    /// window on the way; for windows too large for the fixed-point traversal.
+    fn trace_free_f64(&mut self, a: Vec2, b: Vec2) {
         let (mut ix, mut iy) = (a.x.floor() as i64, a.y.floor() as i64);
+        let end_cell = (b.x.floor() as i64, b.y.floor() as i64);
         let (dx, dy) = (b.x - a.x, b.y - a.y);
         let step_x = if dx > 0.0 { 1 } else { -1 };
         let step_y = if dy > 0.0 { 1 } else { -1 };
@@ -221,14 +365,13 @@ impl LocalGrid {
         } else {
             f64::INFINITY
         };
-        let max_steps = (end_cell.0 - ix).abs() + (end_cell.1 - iy).abs() + 2;
-        for _ in 0..max_steps {
+        let max_steps = (end_cell.0 - ix).abs() + (end_cell.1 - iy).abs();
+        for _ in 0..=max_steps {
+            if let Some(k) = self.index(ix, iy) {
+                self.cells[k] = FREE;
+            }
             if (ix, iy) == end_cell {
                 break;
-            }
-            match self.index(ix, iy) {
-                Some(k) => self.cells[k] = FREE,
-                None => break,
             }
             if t_x < t_y {
                 t_x += t_dx;
@@ -249,14 +392,31 @@ impl LocalGrid {
     /// Centres (odometry frame, m) of the cells occupied at `now`, appended to `out` in row-major order.
     pub fn occupied_points(&self, now: Time, out: &mut Vec<Vec2>) {
         let res = self.cfg.resolution;
-        for (k, &c) in self.cells.iter().enumerate() {
-            if c == OCCUPIED && self.is_occupied(k, now) {
-                let (ix, iy) = (k as i64 % self.n, k as i64 / self.n);
+        let n = self.n as usize;
+        let mut push = |k: usize| {
+            if self.is_occupied(k, now) {
+                let (ix, iy) = ((k % n) as i64, (k / n) as i64);
                 out.push(Vec2::new(
                     (self.origin.0 + ix) as f64 * res + res / 2.0,
                     (self.origin.1 + iy) as f64 * res + res / 2.0,
                 ));
             }
+        };
+        // OCCUPIED is the only state with bit 1 set: test eight cells per word.
+        const MASK: u64 = u64::from_ne_bytes([OCCUPIED; 8]);
+        let mut chunks = self.cells.chunks_exact(8);
+        for (w, chunk) in chunks.by_ref().enumerate() {
+            let mut bytes = [0u8; 8];
+            bytes.copy_from_slice(chunk);
+            let mut m = u64::from_le_bytes(bytes) & MASK;
+            while m != 0 {
+                push(w * 8 + (m.trailing_zeros() / 8) as usize);
+                m &= m - 1;
+            }
+        }
+        let tail = self.cells.len() - chunks.remainder().len();
+        for k in tail..self.cells.len() {
+            push(k);
         }
     }
 
@@ -269,6 +429,264 @@ impl LocalGrid {
                 _ => 0,
             })
             .collect()
+    }
+}
+
+/// Minimum of two non-NaN values (one instruction; `f64::min` also handles NaN).
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// Maximum of two non-NaN values.
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// `v.floor() as i64` without a libm call (the baseline x86-64 target has no SSE4.1 `roundsd`);
+/// saturating like `as` for values beyond i64.
+fn floor_i64(v: f64) -> i64 {
+    let i = v as i64;
+    i.saturating_sub(i64::from(v < i as f64))
+}
+
+/// `v.ceil() as i64`, likewise.
+fn ceil_i64(v: f64) -> i64 {
+    -floor_i64(-v)
+}
+
+/// Liang–Barsky: the part of segment `p`–`q` inside the square [0, n]², if any.
+fn clip_to_window(p: Vec2, q: Vec2, n: f64) -> Option<(Vec2, Vec2)> {
+    let (dx, dy) = (q.x - p.x, q.y - p.y);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (pp, qq) in [(-dx, p.x), (dx, n - p.x), (-dy, p.y), (dy, n - p.y)] {
+        if pp == 0.0 {
+            if qq < 0.0 {
+                return None;
+            }
+        } else {
+            let r = qq / pp;
+            if pp < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| {
+        (
+            Vec2::new(p.x + t0 * dx, p.y + t0 * dy),
+            Vec2::new(p.x + t1 * dx, p.y + t1 * dy),
+        )
+    })
+}
+
+/// Frees every cell that segment `p`–`q` (local cell units) passes through inside the window, both end
+/// cells included: exact integer Amanatides–Woo on the fixed-point (2⁻²⁰ cell) clipped segment.
+fn trace_fixed(cells: &mut [u8], n: i64, p: Vec2, q: Vec2) {
+    let nf = n as f64;
+    let inside = |v: Vec2| v.x >= 0.0 && v.y >= 0.0 && v.x < nf && v.y < nf;
+    let (p, q) = if inside(p) && inside(q) {
+        (p, q)
+    } else {
+        match clip_to_window(p, q, nf) {
+            Some(pq) => pq,
+            None => return,
+        }
+    };
+    let max = n * ONE - 1;
+    let fix = |v: f64| ((v * ONE as f64) as i64).clamp(0, max);
+    dda_fixed(cells, n, (fix(p.x), fix(p.y)), (fix(q.x), fix(q.y)));
+}
+
+/// Fixed-point point of a position known to be inside the window.
+fn to_fixed(v: Vec2) -> (i64, i64) {
+    ((v.x * ONE as f64) as i64, (v.y * ONE as f64) as i64)
+}
+
+/// The traversal proper, from fixed-point `a` to `b`, both in [0, n·ONE)².
+fn dda_fixed(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) {
+    // An end exactly on a cell boundary while moving down: the boundary belongs to the cell above,
+    // so the segment never crosses it; nudge the end inside so that no crossing ties at t = 1.
+    if bx < ax && bx & (ONE - 1) == 0 {
+        bx += 1;
+    }
+    if by < ay && by & (ONE - 1) == 0 {
+        by += 1;
+    }
+    let (ix, iy) = (ax >> FRAC_BITS, ay >> FRAC_BITS);
+    let (ex, ey) = (bx >> FRAC_BITS, by >> FRAC_BITS);
+    let (dx, dy) = (bx - ax, by - ay);
+    // Distance to the first boundary crossed on each axis (fixed point); ONE when not moving.
+    let (kx, adx, bxd) = if dx > 0 {
+        (1isize, dx, (ix + 1) * ONE - ax)
+    } else if dx < 0 {
+        (-1, -dx, ax - ix * ONE)
+    } else {
+        (0, 0, ONE)
+    };
+    let (ky, ady, byd) = if dy > 0 {
+        (n as isize, dy, (iy + 1) * ONE - ay)
+    } else if dy < 0 {
+        (-(n as isize), -dy, ay - iy * ONE)
+    } else {
+        (0, 0, ONE)
+    };
+    // Next x crossing first ⇔ bxd / adx ≤ byd / ady ⇔ e ≤ 0 (ties step x).
+    let mut e = bxd * ady - byd * adx;
+    let (e_x, e_y) = (ONE * ady, ONE * adx);
+    let steps = (ex - ix).abs() + (ey - iy).abs();
+    let mut k = (iy * n + ix) as isize;
+    for _ in 0..steps {
+        if let Some(c) = cells.get_mut(k as usize) {
+            *c = FREE;
+        }
+        let take_x = e <= 0;
+        k += if take_x { kx } else { ky };
+        e += if take_x { e_x } else { -e_y };
+    }
+    debug_assert_eq!(
+        k,
+        (ey * n + ex) as isize,
+        "traversal must end in the end cell"
+    );
+    if let Some(c) = cells.get_mut(k as usize) {
+        *c = FREE;
+    }
+}
+
+/// Decides, per beam and level, how far beyond the level the fan fill covers the beam's cells
+/// (`sc.skip`). Returns false when the fan is not used for this scan (sparse or overlapping beams),
+/// in which case every beam is walked in full.
+///
+/// Beam k at level a: a cell crossed at distance t ≥ a has its centre within `HALF_DIAG` of the
+/// crossing point, so at angle at most α = asin(HALF_DIAG / a) from beam k and at distance at most
+/// t + `HALF_DIAG`. With W = ⌊α / inc⌋ + 1 the centre lies in a wedge j ∈ [k − W, k + W − 1], whose
+/// fan triangle (laser, vertex j, vertex j + 1) contains every point of the wedge nearer than
+/// min(ρ_j, ρ_{j+1}) · cos(inc / 2), and ρ_j = min(tri[j − 1], tri[j]) ≥ M = min tri[k − W − 1 ..= k + W].
+/// So every cell crossed before b = M · cos(inc / 2) − `HALF_DIAG` is in the fan.
+fn plan_fan(sc: &mut Scratch, inc: f64) -> bool {
+    let nb = sc.reach.len();
+    if nb < 3 || !(inc > 0.0 && inc < 0.1) || (nb - 1) as f64 * inc >= std::f64::consts::TAU - 1e-9
+    {
+        return false;
+    }
+    let nt = nb - 1;
+    let half = inc / 2.0;
+    // Chord under one cell: every point of the triangle is within half a cell of one of its beams.
+    let cap = (0.5 - FAN_EPS) / half.sin();
+    sc.tri.clear();
+    sc.tri.extend(sc.reach.windows(2).map(|w| {
+        if w[0] >= 0.0 && w[1] >= 0.0 {
+            fmax(fmin(fmin(w[0], w[1]), cap) - FAN_EPS, 0.0)
+        } else {
+            0.0
+        }
+    }));
+    sc.skip.clear();
+    sc.skip.resize(nb, [0.0; FAN_LEVELS.len()]);
+    let cos_half = half.cos();
+    for (l, a) in FAN_LEVELS.into_iter().enumerate() {
+        let alpha = (HALF_DIAG / a).asin();
+        let w = (alpha / inc).floor() as usize + 1;
+        let len = 2 * w + 2;
+        if len > nt {
+            continue;
+        }
+        sliding_min(&sc.tri, len, &mut sc.pre, &mut sc.suf);
+        for k in (w + 1)..=(nt - 1 - w) {
+            let lo = k - w - 1;
+            let m = fmin(sc.suf[lo], sc.pre[lo + len - 1]);
+            sc.skip[k][l] = m * cos_half - HALF_DIAG - FAN_EPS;
+        }
+    }
+    true
+}
+
+/// Block prefix (`pre`) and suffix (`suf`) minima of `v` for blocks of `len`: the minimum over
+/// `v[i..i + len]` is `min(suf[i], pre[i + len - 1])`.
+fn sliding_min(v: &[f64], len: usize, pre: &mut Vec<f64>, suf: &mut Vec<f64>) {
+    pre.clear();
+    pre.extend_from_slice(v);
+    suf.clear();
+    suf.extend_from_slice(v);
+    for block in pre.chunks_mut(len) {
+        for i in 1..block.len() {
+            block[i] = fmin(block[i], block[i - 1]);
+        }
+    }
+    for block in suf.chunks_mut(len) {
+        for i in (1..block.len()).rev() {
+            block[i - 1] = fmin(block[i - 1], block[i]);
+        }
+    }
+}
+
+/// Frees the cells whose centres lie inside the star polygon laser → vertex 0 → vertex 1 → … → laser
+/// (vertex j on beam j at min(tri[j − 1], tri[j])), by even–odd scanline on cell centres, clipped to
+/// the window.
+fn fill_fan(cells: &mut [u8], n: i64, l: Vec2, sc: &mut Scratch) {
+    let nu = n as usize;
+    if sc.toggles.len() != nu * nu {
+        sc.toggles = vec![0; nu * nu];
+    }
+    sc.row_lo.clear();
+    sc.row_lo.resize(nu, i64::MAX);
+    sc.row_hi.clear();
+    sc.row_hi.resize(nu, -1);
+    let (toggles, row_lo, row_hi) = (&mut sc.toggles, &mut sc.row_lo, &mut sc.row_hi);
+    let (mut y_lo, mut y_hi) = (i64::MAX, -1i64);
+    let mut edge = |p: Vec2, q: Vec2| {
+        // Rows whose centre line y = r + ½ lies in [min y, max y).
+        let (lo, hi) = if p.y < q.y { (p.y, q.y) } else { (q.y, p.y) };
+        let r0 = ceil_i64(lo - 0.5).max(0);
+        let r1 = ceil_i64(hi - 0.5).min(n);
+        if r0 >= r1 {
+            return;
+        }
+        let slope = (q.x - p.x) / (q.y - p.y);
+        for r in r0..r1 {
+            let x = p.x + (r as f64 + 0.5 - p.y) * slope;
+            // First cell whose centre is at or right of the crossing.
+            let col = ceil_i64(x - 0.5).max(0);
+            if col < n {
+                toggles[r as usize * nu + col as usize] ^= 1;
+                row_lo[r as usize] = row_lo[r as usize].min(col);
+                row_hi[r as usize] = row_hi[r as usize].max(col);
+            }
+        }
+        y_lo = y_lo.min(r0);
+        y_hi = y_hi.max(r1 - 1);
+    };
+    // Vertex j on beam j at ρ_j = min(tri[j − 1], tri[j]) (0 beyond the ends): the triangle
+    // (laser, vertex j, vertex j + 1) lies inside fan triangle j.
+    let mut prev = l;
+    let mut left = 0.0f64;
+    for (j, &(c, s)) in sc.dirs.iter().enumerate() {
+        let right = sc.tri.get(j).copied().unwrap_or(0.0);
+        let rho = fmin(left, right);
+        left = right;
+        let v = Vec2::new(l.x + rho * c, l.y + rho * s);
+        edge(prev, v);
+        prev = v;
+    }
+    edge(prev, l);
+    for r in y_lo.max(0)..=y_hi.min(n - 1) {
+        let (lo, hi) = (sc.row_lo[r as usize], sc.row_hi[r as usize]);
+        if hi < 0 {
+            continue;
+        }
+        let row = r as usize * nu;
+        let mut inside = 0u8;
+        for x in lo as usize..nu {
+            let t = &mut sc.toggles[row + x];
+            inside ^= *t;
+            *t = 0;
+            if inside != 0 {
+                cells[row + x] = FREE;
+            } else if x as i64 >= hi {
+                break;
+            }
+        }
     }
 }
 
@@ -363,6 +781,242 @@ mod tests {
         g.update(&scan(r), &Pose2::IDENTITY, Vec2::default(), Time(0));
         assert_eq!(occupied(&g, Time::from_secs_f64(0.4)).len(), 1);
         assert!(occupied(&g, Time::from_secs_f64(0.6)).is_empty());
+    }
+
+    /// A scan over `span` rad from `angle_min` with piecewise-smooth ranges (walls, poles, gaps).
+    fn wavy_scan(
+        n: usize,
+        angle_min: f32,
+        span: f32,
+        rmax: f32,
+        seed: u64,
+        range_min: f32,
+    ) -> Scan {
+        let mut lcg = seed | 1;
+        let mut rnd = move || {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (lcg >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let inc = span / (n as f32 - 1.0).max(1.0);
+        let (f1, f2, ph) = (1.0 + rnd() * 5.0, 3.0 + rnd() * 20.0, rnd() * 6.0);
+        let level = 0.3 + rnd() * f64::from(rmax);
+        let mut ranges = Vec::with_capacity(n);
+        let mut i = 0;
+        while i < n {
+            let run = 1 + (rnd() * 60.0) as usize;
+            let kind = rnd();
+            for j in i..(i + run).min(n) {
+                let t = j as f64 / n as f64;
+                let smooth =
+                    level * (1.0 + 0.4 * (f1 * t * 6.28 + ph).sin()) + 0.2 * (f2 * t * 6.28).sin();
+                ranges.push(if kind < 0.08 {
+                    f32::NAN
+                } else if kind < 0.12 {
+                    f32::INFINITY
+                } else if kind < 0.16 {
+                    (0.05 + rnd() * 0.5) as f32 // a pole close by
+                } else if kind < 0.18 {
+                    range_min * 0.5 // below range_min
+                } else {
+                    smooth.max(0.02) as f32
+                });
+            }
+            i += run;
+        }
+        Scan {
+            frame_id: "laser".into(),
+            angle_min,
+            angle_max: angle_min + (n as f32 - 1.0) * inc,
+            angle_increment: inc,
+            range_min,
+            range_max: rmax,
+            ranges,
+            intensities_len: 0,
+            stamp: Time(0),
+        }
+    }
+
+    /// Reference sets for one scan by sampling every clearing beam at 1/100 cell: `(sampled, near)`,
+    /// the cells a sample falls in and the cells within `tol` cells (per axis) of a sample.
+    fn sampled_cells(
+        g: &LocalGrid,
+        scan: &Scan,
+        laser: &Pose2,
+        tol: f64,
+    ) -> (Vec<bool>, Vec<bool>, Vec<usize>) {
+        let n = g.n;
+        let res = g.cfg.resolution;
+        let (ox, oy) = (g.origin.0 as f64, g.origin.1 as f64);
+        let (sx, sy) = (laser.x / res - ox, laser.y / res - oy);
+        let mut sampled = vec![false; (n * n) as usize];
+        let mut near = vec![false; (n * n) as usize];
+        let mut hits = Vec::new();
+        let mark = |v: &mut Vec<bool>, x: f64, y: f64| {
+            let (ix, iy) = (x.floor() as i64, y.floor() as i64);
+            if ix >= 0 && iy >= 0 && ix < n && iy < n {
+                v[(iy * n + ix) as usize] = true;
+            }
+        };
+        for (i, &r) in scan.ranges.iter().enumerate() {
+            let r = f64::from(r);
+            let a =
+                f64::from(scan.angle_min) + laser.yaw + i as f64 * f64::from(scan.angle_increment);
+            let (s, c) = a.sin_cos();
+            let valid = r.is_finite() && r > 0.0 && r <= f64::from(scan.range_max);
+            if !valid {
+                continue;
+            }
+            let (ex, ey) = (sx + r * c / res, sy + r * s / res);
+            let (hx, hy) = (ex.floor() as i64, ey.floor() as i64);
+            if hx >= 0 && hy >= 0 && hx < n && hy < n {
+                hits.push((hy * n + hx) as usize);
+            }
+            if r < f64::from(scan.range_min) {
+                continue;
+            }
+            let len = r / res;
+            let steps = (len * 100.0).ceil() as usize;
+            for k in 0..=steps {
+                let t = len * k as f64 / steps as f64;
+                let (x, y) = (sx + t * c, sy + t * s);
+                mark(&mut sampled, x, y);
+                for (dx, dy) in [(-tol, -tol), (-tol, tol), (tol, -tol), (tol, tol)] {
+                    mark(&mut near, x + dx, y + dy);
+                }
+            }
+        }
+        (sampled, near, hits)
+    }
+
+    fn check_against_dense_sampling(g: &mut LocalGrid, scan: &Scan, laser: &Pose2) {
+        // Everything occupied first, so that "cleared" is visible as FREE.
+        g.cells.fill(OCCUPIED);
+        g.update(scan, laser, Vec2::new(laser.x, laser.y), Time(7));
+        let (sampled, near, hits) = sampled_cells(g, scan, laser, 0.02);
+        let mut is_hit = vec![false; g.cells.len()];
+        for &h in &hits {
+            is_hit[h] = true;
+        }
+        for k in 0..g.cells.len() {
+            let cell = (k as i64 % g.n, k as i64 / g.n);
+            if is_hit[k] {
+                assert_eq!(g.cells[k], OCCUPIED, "hit cell {cell:?} not occupied");
+                continue;
+            }
+            if sampled[k] {
+                assert_eq!(
+                    g.cells[k], FREE,
+                    "cell {cell:?} crossed by a beam not cleared"
+                );
+            }
+            if g.cells[k] == FREE {
+                assert!(
+                    near[k],
+                    "cell {cell:?} cleared but no beam within 0.02 cell"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fan_skips_most_of_a_dense_scan() {
+        // A 720-beam ±106° scan of a wall 2.5 m ahead: the fan covers the middle of most beams.
+        let n = 720;
+        let mut s = wavy_scan(n, -1.85, 3.7, 10.0, 1, 0.01);
+        s.ranges = (0..n)
+            .map(|i| {
+                let a = -1.85 + 3.7 * i as f64 / (n - 1) as f64;
+                (2.5 / a.cos().abs().max(0.3)) as f32
+            })
+            .collect();
+        let mut g = LocalGrid::new(cfg());
+        g.update(&s, &Pose2::IDENTITY, Vec2::default(), Time(0));
+        let skipped = g
+            .scratch
+            .skip
+            .iter()
+            .filter(|b| b.iter().zip(FAN_LEVELS).any(|(b, a)| *b > a + 1.0))
+            .count();
+        assert!(skipped > n / 2, "only {skipped} of {n} beams use the fan");
+        check_against_dense_sampling(&mut g, &s, &Pose2::IDENTITY);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// The fast free-space pass (clipped fixed-point traversal + fan fill) frees exactly the cells
+        /// the beams cross: every cell a 1/100-cell sample of a beam falls in, and no cell farther than
+        /// 0.02 cell from every beam; hits end occupied.
+        #[test]
+        fn fast_free_set_matches_dense_sampling(
+            n in 3usize..900,
+            span_frac in 0.05f32..1.0,
+            angle_min in -3.2f32..3.2,
+            seed in proptest::prelude::any::<u64>(),
+            lx in -1.4f64..1.4,
+            ly in -1.4f64..1.4,
+            yaw in -3.2f64..3.2,
+            res in proptest::sample::select(vec![0.05f64, 0.1, 0.037]),
+        ) {
+            let mut g = LocalGrid::new(GridConfig { resolution: res, size: 2.4, ..cfg() });
+            let span = span_frac * std::f32::consts::TAU;
+            let scan = wavy_scan(n, angle_min, span, 3.0, seed, 0.04);
+            let laser = Pose2::new(lx, ly, yaw);
+            check_against_dense_sampling(&mut g, &scan, &laser);
+        }
+    }
+
+    #[test]
+    fn recenter_in_place_matches_a_copy() {
+        let mut g = LocalGrid::new(cfg());
+        let s = wavy_scan(720, -3.1, 6.2, 5.0, 9, 0.05);
+        g.update(&s, &Pose2::IDENTITY, Vec2::default(), Time(3));
+        for (dx, dy) in [(3i64, 0i64), (0, -5), (-7, 11), (13, 2), (-1, -1), (119, 0)] {
+            let before = g.clone();
+            let c = Vec2::new(
+                (before.origin.0 + dx + g.n / 2) as f64 * 0.05 + 0.01,
+                (before.origin.1 + dy + g.n / 2) as f64 * 0.05 + 0.01,
+            );
+            g.recenter(c);
+            assert_eq!(g.origin, (before.origin.0 + dx, before.origin.1 + dy));
+            for y in 0..g.n {
+                for x in 0..g.n {
+                    let k = (y * g.n + x) as usize;
+                    let expect = before
+                        .index(x + dx, y + dy)
+                        .map_or((UNKNOWN, 0), |o| (before.cells[o], before.hit_ns[o]));
+                    assert_eq!(
+                        (g.cells[k], g.hit_ns[k]),
+                        expect,
+                        "cell ({x}, {y}) after ({dx}, {dy})"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn occupied_points_word_scan_matches_cell_scan() {
+        let mut g = LocalGrid::new(GridConfig {
+            size: 0.65,
+            ..cfg()
+        }); // 13 × 13: a ragged tail
+        for k in 0..g.cells.len() {
+            g.cells[k] = [UNKNOWN, FREE, OCCUPIED][(k * 7 + k / 5) % 3];
+        }
+        let got = occupied(&g, Time(0));
+        let want: Vec<Vec2> = (0..g.cells.len())
+            .filter(|&k| g.cells[k] == OCCUPIED)
+            .map(|k| {
+                let (ix, iy) = (k as i64 % g.n, k as i64 / g.n);
+                Vec2::new(
+                    (g.origin.0 + ix) as f64 * 0.05 + 0.025,
+                    (g.origin.1 + iy) as f64 * 0.05 + 0.025,
+                )
+            })
+            .collect();
+        assert_eq!(got, want);
     }
 
     #[test]
