@@ -13,7 +13,6 @@ import dataclasses
 import math
 import os
 import time
-import typing
 
 import rclpy
 from cyclonedds.core import Policy, Qos

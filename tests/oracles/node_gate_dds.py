@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 from node_gate_common import (  # noqa: E402
@@ -83,7 +82,7 @@ def main():
         print(f"ok diagnostics WARN `{d[1].message}` {kv}", flush=True)
 
         # 3. obstacle gone: motion resumes
-        t_clear, _ = w.drive(0.001, cmd=(v, 0.0))
+        w.drive(0.001, cmd=(v, 0.0))
         _, resumed = w.drive(10, cmd=(v, 0.0), until=lambda w: w.cmd and w.cmd[-1][1].linear.x > 0.05)
         assert resumed, "motion did not resume after the obstacle went"
         print(f"ok resume {fmt(w.cmd[-1][1])}", flush=True)
