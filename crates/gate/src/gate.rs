@@ -343,6 +343,10 @@ pub struct CollisionGate {
     points_odom: Vec<Vec2>,
     points_base: Vec<Vec2>,
     points_dirty: bool,
+    /// [`Self::nearest`] of `points_base`, refreshed with them.
+    nearest_cache: (Option<Vec2>, f64),
+    /// Axis-aligned bounds (x_min, x_max, y_min, y_max) of the footprint, for a cheap lower bound.
+    footprint_box: [f64; 4],
 }
 
 fn slot(source: CommandSource) -> usize {
@@ -358,6 +362,7 @@ impl CollisionGate {
     pub fn new(params: GateParams) -> Result<Self, ParamError> {
         params.validate()?;
         let footprint = Shape::Polygon(params.padded_footprint()?);
+        let footprint_box = shape_box(&footprint);
         let zones = params.compiled_zones()?;
         let grid = LocalGrid::new(GridConfig {
             resolution: params.grid_resolution,
@@ -400,6 +405,8 @@ impl CollisionGate {
             points_odom: Vec::new(),
             points_base: Vec::new(),
             points_dirty: true,
+            nearest_cache: (None, f64::INFINITY),
+            footprint_box,
         })
     }
 
@@ -624,10 +631,16 @@ impl CollisionGate {
             Pose2::IDENTITY
         };
         let inv = robot.inverse();
+        // `inv.transform_point` with the rotation computed once.
+        let (s, c) = inv.yaw.sin_cos();
         self.points_base.clear();
-        self.points_base
-            .extend(self.points_odom.iter().map(|p| inv.transform_point(*p)));
+        self.points_base.extend(
+            self.points_odom
+                .iter()
+                .map(|p| Vec2::new(inv.x + c * p.x - s * p.y, inv.y + s * p.x + c * p.y)),
+        );
         self.points_dirty = false;
+        self.nearest_cache = self.nearest();
     }
 
     fn fault(&self, now: Time) -> Option<(GateReason, String)> {
@@ -727,7 +740,7 @@ impl CollisionGate {
 
     fn decide(&mut self, now: Time) -> GateState {
         self.refresh_points(now);
-        let (nearest_obstacle, nearest_distance) = self.nearest();
+        let (nearest_obstacle, nearest_distance) = self.nearest_cache;
         let mut state = GateState {
             stamp: now,
             action: GateAction::Stop,
@@ -839,10 +852,15 @@ impl CollisionGate {
     fn nearest(&self) -> (Option<Vec2>, f64) {
         let mut best: Option<Vec2> = None;
         let mut best_d = f64::INFINITY;
-        let rho = self.footprint.max_radius();
+        let [x0, x1, y0, y1] = self.footprint_box;
         for p in &self.points_base {
-            // |p| - rho is a lower bound of the distance to the footprint: skip far points cheaply.
-            if p.norm() - rho >= best_d {
+            // The distance to the footprint's bounding box is a lower bound of the distance to the
+            // footprint: skip points that cannot be nearer (the margin keeps rounding on the safe
+            // side, so the first nearest point in order is still the one reported).
+            let (dx, dy) = ((x0 - p.x).max(p.x - x1), (y0 - p.y).max(p.y - y1));
+            let (dx, dy) = (dx.max(0.0), dy.max(0.0));
+            let reach = best_d + 1e-9;
+            if dx * dx + dy * dy > reach * reach {
                 continue;
             }
             let d = self.footprint.distance_point(*p);
@@ -852,6 +870,22 @@ impl CollisionGate {
             }
         }
         (best, best_d)
+    }
+}
+
+/// Axis-aligned bounds `[x_min, x_max, y_min, y_max]` of a shape.
+fn shape_box(shape: &Shape) -> [f64; 4] {
+    match shape {
+        Shape::Polygon(p) => p.vertices().iter().fold(
+            [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |[a, b, c, d], v| [a.min(v.x), b.max(v.x), c.min(v.y), d.max(v.y)],
+        ),
+        Shape::Circle(r) => [-r, *r, -r, *r],
     }
 }
 

@@ -44,7 +44,7 @@ const FAN_EPS: f64 = 1e-6;
 /// Half a cell diagonal plus margin: a cell crossed at a point lies within this of its centre.
 const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2 + FAN_EPS;
 /// Distances (cells) from the laser before which every beam is walked; one level is picked per beam.
-const FAN_LEVELS: [f64; 4] = [1.0, 2.0, 4.0, 8.0];
+const FAN_LEVELS: [f64; 3] = [1.0, 3.0, 8.0];
 /// Beams are re-anchored on an exact `sin_cos` this often (between, the direction is rotated).
 const RESYNC: usize = 32;
 
@@ -809,8 +809,8 @@ mod tests {
             let kind = rnd();
             for j in i..(i + run).min(n) {
                 let t = j as f64 / n as f64;
-                let smooth =
-                    level * (1.0 + 0.4 * (f1 * t * 6.28 + ph).sin()) + 0.2 * (f2 * t * 6.28).sin();
+                let smooth = level * (1.0 + 0.4 * (f1 * t * std::f64::consts::TAU + ph).sin())
+                    + 0.2 * (f2 * t * std::f64::consts::TAU).sin();
                 ranges.push(if kind < 0.08 {
                     f32::NAN
                 } else if kind < 0.12 {
