@@ -378,3 +378,185 @@ fn bag_real_info_fields() {
         "{e}"
     );
 }
+
+/// CRC-32 (IEEE 802.3, as Python's `zlib.crc32`) of `data`.
+pub fn crc32(data: &[u8]) -> u32 {
+    static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
+    let t = TABLE.get_or_init(|| {
+        let mut t = [0u32; 256];
+        for (i, e) in t.iter_mut().enumerate() {
+            let mut c = i as u32;
+            for _ in 0..8 {
+                c = if c & 1 == 1 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+            *e = c;
+        }
+        t
+    });
+    !data.iter().fold(!0u32, |c, &b| {
+        t[((c ^ u32::from(b)) & 0xff) as usize] ^ (c >> 8)
+    })
+}
+
+/// One message as the raw-read checks compare it: topic, log time, publish time, sequence,
+/// payload length and payload CRC-32.
+pub type RawRow = (String, u64, u64, u32, usize, u32);
+
+fn row(topic: &str, log: u64, publish: Option<u64>, seq: Option<u32>, data: &[u8]) -> RawRow {
+    (
+        topic.to_string(),
+        log,
+        publish.unwrap_or(0),
+        seq.unwrap_or(0),
+        data.len(),
+        crc32(data),
+    )
+}
+
+/// `Bag::for_each_raw` (borrowed payloads) compared with `Bag::messages` (owning) on `filter`:
+/// the same messages in the same order, field by field (payload bytes, times, sequence, topic,
+/// file index, record). Returns the rows.
+pub fn borrowed_equals_owning(bag: &Bag, filter: &Filter) -> Vec<RawRow> {
+    let owned: Vec<ste_rosbag::BagMessage> = bag
+        .messages(filter)
+        .expect("messages")
+        .collect::<Result<_, _>>()
+        .expect("owning read");
+    let mut i = 0;
+    let mut rows = Vec::new();
+    bag.for_each_raw(filter, |m| {
+        let o = owned.get(i).expect("borrowed path yields more messages");
+        assert_eq!(m, o.as_raw(), "message {i}");
+        assert_eq!(m.to_owned(), *o, "message {i}");
+        rows.push(row(
+            m.topic,
+            m.log_time_ns,
+            m.publish_time_ns,
+            m.sequence,
+            m.data,
+        ));
+        i += 1;
+        std::ops::ControlFlow::Continue(())
+    })
+    .expect("borrowed read");
+    assert_eq!(i, owned.len(), "borrowed path yields fewer messages");
+    rows
+}
+
+/// What the Python `mcap` reader gives for `file` with `filter` (`tests/oracles/bag_raw_mcap.py`).
+pub fn mcap_py_rows(py: &Path, file: &Path, filter: &Filter) -> Vec<RawRow> {
+    let mut cmd = Command::new(py);
+    cmd.arg(support::oracle("bag_raw_mcap.py")).arg(file);
+    if !filter.topics.is_empty() {
+        cmd.arg("--topics").arg(filter.topics.join(","));
+    }
+    if let Some(s) = filter.start_ns {
+        cmd.arg("--start").arg(s.to_string());
+    }
+    if let Some(e) = filter.end_ns {
+        cmd.arg("--end").arg(e.to_string());
+    }
+    let out = cmd.output().expect("bag_raw_mcap.py");
+    assert!(
+        out.status.success(),
+        "bag_raw_mcap.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| {
+            let v: Json = serde_json::from_str(l).expect("json");
+            let n = |k: &str| v[k].as_u64().expect(k);
+            (
+                v["topic"].as_str().expect("topic").to_string(),
+                n("log_time"),
+                n("publish_time"),
+                n("sequence") as u32,
+                n("len") as usize,
+                n("crc") as u32,
+            )
+        })
+        .collect()
+}
+
+/// The filters the raw-read checks run: everything, one topic, the middle third of the time
+/// range, and one topic in that range.
+pub fn raw_filters(bag: &Bag) -> Vec<Filter> {
+    let info = bag.info();
+    let (s, d) = (info.start_ns, info.duration_ns);
+    let mid = (Some(s + d / 3), Some(s + 2 * d / 3));
+    let first = info
+        .topics
+        .first()
+        .map(|t| t.name.clone())
+        .unwrap_or_default();
+    let last = info
+        .topics
+        .last()
+        .map(|t| t.name.clone())
+        .unwrap_or_default();
+    vec![
+        Filter::all(),
+        Filter::topics([first]),
+        Filter::all().time_range(mid.0, mid.1),
+        Filter::topics([last]).time_range(mid.0, mid.1),
+    ]
+}
+
+/// Borrowed iteration over every real Mumble MCAP file (uncompressed 1 MB chunks: payloads are
+/// slices of the mapped file) equals the owning iterator and the Python `mcap` reader: same
+/// topics, log and publish times, sequence numbers and payload bytes (CRC-32 and length), in
+/// the same order, for several topic and time-range filters; a `Break` stops it.
+#[test]
+fn bag_real_borrowed_iteration_matches_owning_and_mcap() {
+    let (Some(shared), Some(py)) = (support::shared_dir(), support::python()) else {
+        return;
+    };
+    let mut files: Vec<PathBuf> = real_bag_files(&shared.join("bags/real"))
+        .into_iter()
+        .filter(|p| {
+            p.to_string_lossy().contains("mumble") && p.extension().is_some_and(|e| e == "mcap")
+        })
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 5, "{files:?}");
+    for f in &files {
+        let bag = Bag::open(f).expect("open");
+        for filter in raw_filters(&bag) {
+            let ours = borrowed_equals_owning(&bag, &filter);
+            let oracle = mcap_py_rows(&py, f, &filter);
+            assert!(!ours.is_empty(), "{} {filter:?}", f.display());
+            assert_eq!(ours, oracle, "{} {filter:?}", f.display());
+        }
+        let mut n = 0;
+        bag.for_each_raw(&Filter::all(), |_| {
+            n += 1;
+            if n == 10 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        })
+        .expect("read");
+        assert_eq!(n, 10);
+    }
+    // Every other real bag (sqlite3, zstd-compressed files, directories of split files, MCAP
+    // files from other writers): the borrowed path agrees with the owning one; plain MCAP files
+    // agree with the Python reader too.
+    for f in real_bag_files(&shared.join("bags/real")) {
+        let Ok(bag) = Bag::open(&f) else { continue };
+        let ours = borrowed_equals_owning(&bag, &Filter::all());
+        if f.extension().is_some_and(|e| e == "mcap") && !files.contains(&f) {
+            assert_eq!(
+                ours,
+                mcap_py_rows(&py, &f, &Filter::all()),
+                "{}",
+                f.display()
+            );
+        }
+    }
+}

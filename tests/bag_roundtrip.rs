@@ -303,3 +303,74 @@ fn bag_roundtrip_writer_is_deterministic() {
     assert_eq!(bag.info().message_count, 8);
     assert_eq!(bag.info().ros_distro.as_deref(), Some("jazzy"));
 }
+
+/// Borrowed iteration on compressed and overlapping chunks: every message of a Mumble bag
+/// rewritten with zstd, lz4 and no chunk compression into 64 KiB chunks, with every fifth
+/// message's log time moved 40 ms back (so chunks overlap in time and hold messages out of
+/// order). `Bag::for_each_raw` equals `Bag::messages` and the Python `mcap` reader (log-time
+/// order) for several filters.
+#[test]
+fn bag_roundtrip_borrowed_iteration_on_compressed_and_overlapping_chunks() {
+    use ste_rosbag::Compression;
+    let (Some(shared), Some(py)) = (support::shared_dir(), support::python()) else {
+        return;
+    };
+    let src = shared.join("bags/real/mumble/kitchen_1/mcap/mumble_out_kitchen_1.mcap");
+    let bag = Bag::open(&src).expect("open");
+    let msgs: Vec<ste_rosbag::BagMessage> = bag
+        .messages(&Filter::all())
+        .expect("messages")
+        .collect::<Result<_, _>>()
+        .expect("read");
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, compression) in [
+        ("zstd", Compression::Zstd),
+        ("lz4", Compression::Lz4),
+        ("none", Compression::None),
+    ] {
+        let out = dir.path().join(format!("{name}.mcap"));
+        let mut w = BagWriter::create(
+            &out,
+            WriterOptions {
+                compression,
+                chunk_size: 64 * 1024,
+                ..WriterOptions::default()
+            },
+        )
+        .expect("create");
+        for t in &bag.info().topics {
+            w.add_topic(&TopicSpec {
+                name: t.name.clone(),
+                type_name: t.type_name.clone(),
+                schema: t
+                    .definition
+                    .as_ref()
+                    .map(|d| d.text.clone())
+                    .unwrap_or_default(),
+                type_hash: t.type_description_hash.clone().unwrap_or_default(),
+                qos: vec![QosProfile::default()],
+            })
+            .expect("topic");
+        }
+        for (i, m) in msgs.iter().enumerate() {
+            let t = if i % 5 == 4 {
+                m.log_time_ns - 40_000_000
+            } else {
+                m.log_time_ns
+            };
+            w.write_raw(&m.topic, t, m.publish_time_ns, &m.data)
+                .expect("write");
+        }
+        w.finish().expect("finish");
+        let ours = Bag::open(&out).expect("open ours");
+        for filter in crate::bag_real::raw_filters(&ours) {
+            let rows = crate::bag_real::borrowed_equals_owning(&ours, &filter);
+            assert!(!rows.is_empty(), "{name} {filter:?}");
+            assert_eq!(
+                rows,
+                crate::bag_real::mcap_py_rows(&py, &out, &filter),
+                "{name} {filter:?}"
+            );
+        }
+    }
+}

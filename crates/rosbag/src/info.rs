@@ -199,7 +199,7 @@ pub fn parse_qos_profiles(v: &serde_yaml::Value) -> Result<Vec<QosProfile>, Stri
     let v = match v {
         serde_yaml::Value::String(s) if s.trim().is_empty() => return Ok(Vec::new()),
         serde_yaml::Value::String(s) => {
-            owned = serde_yaml::from_str::<serde_yaml::Value>(s).map_err(|e| e.to_string())?;
+            owned = crate::yaml::from_str(s).map_err(|e| e.to_string())?;
             &owned
         }
         serde_yaml::Value::Null => return Ok(Vec::new()),

@@ -15,6 +15,12 @@
 //!   Every MCAP record is bounds-checked before `mcap::parse_record` sees it (a fuzz finding:
 //!   mcap 0.26 reserves declared string lengths first). sqlite3 rows stream from a reader
 //!   thread ordered by `(timestamp, id)`.
+//!   [`Bag::for_each_raw`] is the zero-copy path: it visits [`RawMessage`]s whose payload is a
+//!   `&[u8]` into the memory-mapped file (uncompressed chunks) or into a decompression buffer
+//!   reused from chunk to chunk, same order and filters as [`Bag::messages`], no allocation
+//!   per message. MCAP files are memory-mapped read-only (a file truncated by another process
+//!   while open can fault, as with any mmap reader); in-memory bytes (`.mcap.zstd`,
+//!   [`Bag::from_mcap_bytes`]) are read the same way.
 //!   [`Bag::decode`] decodes with the schema from the bag (or, for old `.db3` bags without
 //!   definitions, from ste-msgs' known types by name, also names without `/msg/`);
 //!   [`Bag::decode_typed`] decodes into a ste-msgs struct.
@@ -49,7 +55,8 @@
 //! - write sqlite3 bags, or split output into several files;
 //! - read zstd file-compressed `.db3.zstd` files (`.mcap.zstd` is read into memory);
 //! - decode `ros2idl` schemas, XCDR2 or parameter-list CDR;
-//! - validate MCAP CRCs of the data section or summary (chunk CRCs are checked when streaming).
+//! - validate the MCAP data-section or summary CRCs (every chunk's uncompressed CRC is checked
+//!   when its header has one, on every read path; CRC 0 means "none", as in the MCAP spec).
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 // Errors carry the file path, record and cause by value (the one error type of the crate);
@@ -65,10 +72,11 @@ pub mod schema;
 mod sqlite_read;
 pub mod value;
 pub mod writer;
+mod yaml;
 
 pub use error::{Error, Place, RecordRef, Result};
 pub use info::{BagInfo, Definition, QosDuration, QosProfile, StorageId, TopicInfo};
-pub use reader::{Bag, BagMessage, Filter, Messages, decode_typed, known_definition};
+pub use reader::{Bag, BagMessage, Filter, Messages, RawMessage, decode_typed, known_definition};
 pub use schema::{ArrayKind, ElemType, Field, MessageType, Primitive, Schema};
 pub use value::{MessageValue, Value};
 pub use writer::{BagWriter, Compression, TopicSpec, WriteSummary, WriterOptions};

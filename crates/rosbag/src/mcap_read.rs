@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Seek, SeekFrom};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -20,24 +21,75 @@ const MAX_INDEXED_CHUNK: u64 = 1 << 30;
 pub(crate) trait ReadSeek: Read + Seek + Send {}
 impl<T: Read + Seek + Send> ReadSeek for T {}
 
-/// Where a storage file's bytes come from.
+/// The bytes of a storage file: memory-mapped from disk, or held in memory (`.mcap.zstd`,
+/// [`crate::Bag::from_mcap_bytes`]). Cloning shares the bytes.
 #[derive(Clone)]
 pub(crate) enum Source {
-    File(PathBuf),
+    Mapped(Arc<memmap2::Mmap>),
     Memory(Arc<[u8]>),
 }
 
+impl AsRef<[u8]> for Source {
+    fn as_ref(&self) -> &[u8] {
+        self.bytes()
+    }
+}
+
 impl Source {
-    pub(crate) fn open(&self, path: &Path) -> Result<(Box<dyn ReadSeek>, u64)> {
+    /// Memory-map `path` (read-only). An empty file becomes an empty in-memory source.
+    pub(crate) fn map(path: &Path) -> Result<Source> {
+        let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+        let len = f.metadata().map_err(|e| io_err(path, e))?.len();
+        if len == 0 {
+            return Ok(Source::Memory(Arc::from(Vec::new())));
+        }
+        Ok(Source::Mapped(Arc::new(
+            map_file(&f).map_err(|e| io_err(path, e))?,
+        )))
+    }
+
+    /// All bytes of the file.
+    pub(crate) fn bytes(&self) -> &[u8] {
         match self {
-            Source::File(p) => {
-                let f = std::fs::File::open(p).map_err(|e| io_err(path, e))?;
-                let len = f.metadata().map_err(|e| io_err(path, e))?.len();
-                Ok((Box::new(std::io::BufReader::with_capacity(1 << 16, f)), len))
-            }
-            Source::Memory(b) => Ok((Box::new(Cursor::new(b.clone())), b.len() as u64)),
+            Source::Mapped(m) => m,
+            Source::Memory(b) => b,
         }
     }
+
+    /// Map the pages of `[offset, offset + len)` now (`MADV_POPULATE_READ`), one system call
+    /// instead of a page fault per 64 KiB when a chunk is walked. Only a hint: errors (older
+    /// kernels) are ignored.
+    pub(crate) fn prefault(&self, offset: u64, len: u64) {
+        #[cfg(target_os = "linux")]
+        if let Source::Mapped(m) = self {
+            let end = offset.saturating_add(len).min(m.len() as u64);
+            if offset < end {
+                let _ = m.advise_range(
+                    memmap2::Advice::PopulateRead,
+                    offset as usize,
+                    (end - offset) as usize,
+                );
+            }
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = (offset, len);
+    }
+
+    pub(crate) fn open(&self, _path: &Path) -> Result<(Box<dyn ReadSeek>, u64)> {
+        let len = self.bytes().len() as u64;
+        Ok((Box::new(Cursor::new(self.clone())), len))
+    }
+}
+
+/// Read-only map of a whole file, pre-faulted (`MAP_POPULATE`) so that reading it does not
+/// take one page fault per page.
+#[allow(unsafe_code)]
+fn map_file(f: &std::fs::File) -> std::io::Result<memmap2::Mmap> {
+    // SAFETY: the map is read-only and private to this process; it stays valid while the
+    // `Mmap` lives (kept in an `Arc` by every reader). Like every mmap-based reader, a file that
+    // another process truncates while the bag is open can fault (SIGBUS); bag files are
+    // written once and then only read (documented in the crate docs).
+    unsafe { memmap2::MmapOptions::new().map(f) }
 }
 
 fn io_err(path: &Path, e: std::io::Error) -> Error {
@@ -290,66 +342,10 @@ impl Scanner {
     }
 
     fn decompress(place: &Place, body: &[u8]) -> Result<Vec<u8>> {
-        validate_record(0x06, body).map_err(|c| mcap_err(place.clone(), c))?;
-        let Record::Chunk { header, data } = mcap::parse_record(0x06, body)
-            .map_err(|e| mcap_err(place.clone(), format!("cannot parse chunk: {e}")))?
-        else {
-            return Err(mcap_err(place.clone(), "not a chunk"));
-        };
-        let want = header.uncompressed_size;
+        let c = parse_chunk(place, body)?;
         let mut out = Vec::new();
-        match header.compression.as_str() {
-            "" => out.extend_from_slice(&data),
-            "zstd" => {
-                let dec = zstd::stream::read::Decoder::new(&data[..])
-                    .map_err(|e| mcap_err(place.clone(), format!("zstd: {e}")))?;
-                dec.take(want.saturating_add(1))
-                    .read_to_end(&mut out)
-                    .map_err(|e| {
-                        mcap_err(
-                            place.clone(),
-                            format!("zstd chunk does not decompress: {e}"),
-                        )
-                    })?;
-            }
-            "lz4" => {
-                let dec = lz4::Decoder::new(&data[..])
-                    .map_err(|e| mcap_err(place.clone(), format!("lz4: {e}")))?;
-                dec.take(want.saturating_add(1))
-                    .read_to_end(&mut out)
-                    .map_err(|e| {
-                        mcap_err(place.clone(), format!("lz4 chunk does not decompress: {e}"))
-                    })?;
-            }
-            other => {
-                return Err(mcap_err(
-                    place.clone(),
-                    format!("unsupported chunk compression `{other}`"),
-                ));
-            }
-        }
-        if out.len() as u64 != want {
-            return Err(mcap_err(
-                place.clone(),
-                format!(
-                    "chunk decompresses to {} bytes, header says {want}",
-                    out.len()
-                ),
-            ));
-        }
-        if header.uncompressed_crc != 0 {
-            let crc = crc32fast::hash(&out);
-            if crc != header.uncompressed_crc {
-                return Err(mcap_err(
-                    place.clone(),
-                    format!(
-                        "chunk CRC mismatch: computed {crc:#010x}, header {:#010x}",
-                        header.uncompressed_crc
-                    ),
-                ));
-            }
-        }
-        Ok(out)
+        let data = c.data(place, &mut out)?;
+        Ok(data.to_vec())
     }
 
     /// The next record, or None after the footer.
@@ -483,6 +479,210 @@ impl Scanner {
             return r.map(Some);
         }
     }
+}
+
+/// A Chunk record's body, borrowed: header fields and the (possibly compressed) records.
+pub(crate) struct ChunkBody<'b> {
+    uncompressed_size: u64,
+    uncompressed_crc: u32,
+    compression: &'b [u8],
+    records: &'b [u8],
+}
+
+fn le_u32(b: &[u8], at: usize) -> u32 {
+    b.get(at..at + 4)
+        .and_then(|s| s.try_into().ok())
+        .map_or(0, u32::from_le_bytes)
+}
+
+fn le_u64(b: &[u8], at: usize) -> u64 {
+    b.get(at..at + 8)
+        .and_then(|s| s.try_into().ok())
+        .map_or(0, u64::from_le_bytes)
+}
+
+/// Parse a Chunk record body (validated first: every length stays inside the body).
+pub(crate) fn parse_chunk<'b>(place: &Place, body: &'b [u8]) -> Result<ChunkBody<'b>> {
+    validate_record(0x06, body).map_err(|c| mcap_err(place.clone(), c))?;
+    let clen = le_u32(body, 28) as usize;
+    let comp_end = 32 + clen;
+    let rlen = le_u64(body, comp_end) as usize;
+    let rstart = comp_end + 8;
+    Ok(ChunkBody {
+        uncompressed_size: le_u64(body, 16),
+        uncompressed_crc: le_u32(body, 24),
+        compression: &body[32..comp_end],
+        records: &body[rstart..rstart + rlen],
+    })
+}
+
+impl<'b> ChunkBody<'b> {
+    /// Whether the records are stored uncompressed (then [`ChunkBody::data`] borrows them).
+    pub(crate) fn is_uncompressed(&self) -> bool {
+        self.compression.is_empty()
+    }
+
+    /// The records of an uncompressed chunk, borrowed from the body (size and CRC checked).
+    pub(crate) fn borrowed(&self, place: &Place) -> Result<&'b [u8]> {
+        self.check(place, self.records)?;
+        Ok(self.records)
+    }
+
+    /// Check uncompressed data against the header: its size and, when the header has one
+    /// (non-zero), its CRC-32.
+    fn check(&self, place: &Place, out: &[u8]) -> Result<()> {
+        let want = self.uncompressed_size;
+        if out.len() as u64 != want {
+            return Err(mcap_err(
+                place.clone(),
+                format!(
+                    "chunk decompresses to {} bytes, header says {want}",
+                    out.len()
+                ),
+            ));
+        }
+        if self.uncompressed_crc != 0 {
+            let crc = crc32fast::hash(out);
+            if crc != self.uncompressed_crc {
+                return Err(mcap_err(
+                    place.clone(),
+                    format!(
+                        "chunk CRC mismatch: computed {crc:#010x}, header {:#010x}",
+                        self.uncompressed_crc
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The chunk's uncompressed records: borrowed from the body when the chunk is not
+    /// compressed, else decompressed into `buf` (cleared first, its capacity reused). Checks
+    /// the uncompressed size and, when the header has one (non-zero), the CRC-32.
+    pub(crate) fn data<'o>(&self, place: &Place, buf: &'o mut Vec<u8>) -> Result<&'o [u8]>
+    where
+        'b: 'o,
+    {
+        let want = self.uncompressed_size;
+        let out: &'o [u8] = match self.compression {
+            b"" => return self.borrowed(place),
+            b"zstd" => {
+                buf.clear();
+                let dec = zstd::stream::read::Decoder::with_buffer(self.records)
+                    .map_err(|e| mcap_err(place.clone(), format!("zstd: {e}")))?;
+                dec.take(want.saturating_add(1))
+                    .read_to_end(buf)
+                    .map_err(|e| {
+                        mcap_err(
+                            place.clone(),
+                            format!("zstd chunk does not decompress: {e}"),
+                        )
+                    })?;
+                buf
+            }
+            b"lz4" => {
+                buf.clear();
+                let dec = lz4::Decoder::new(self.records)
+                    .map_err(|e| mcap_err(place.clone(), format!("lz4: {e}")))?;
+                dec.take(want.saturating_add(1))
+                    .read_to_end(buf)
+                    .map_err(|e| {
+                        mcap_err(place.clone(), format!("lz4 chunk does not decompress: {e}"))
+                    })?;
+                buf
+            }
+            other => {
+                return Err(mcap_err(
+                    place.clone(),
+                    format!(
+                        "unsupported chunk compression `{}`",
+                        String::from_utf8_lossy(other)
+                    ),
+                ));
+            }
+        };
+        self.check(place, out)?;
+        Ok(out)
+    }
+}
+
+/// A Message record inside a chunk, borrowed from the chunk data.
+pub(crate) struct MsgRef<'a> {
+    pub channel_id: u16,
+    pub sequence: u32,
+    pub log_time: u64,
+    pub publish_time: u64,
+    pub data: &'a [u8],
+    /// Offset of the record inside the uncompressed chunk data.
+    pub in_chunk: u64,
+}
+
+/// Walk the records of an uncompressed chunk (`chunk_at`: the chunk record's file offset, for
+/// errors), calling `on_msg` for every Message record. Schema and Channel records are skipped;
+/// any other opcode, a cut-off header or a length past the chunk end is an error.
+pub(crate) fn walk_chunk<'a>(
+    path: &Path,
+    chunk_at: u64,
+    data: &'a [u8],
+    mut on_msg: impl FnMut(MsgRef<'a>),
+) -> Result<()> {
+    let mut ipos = 0usize;
+    while ipos < data.len() {
+        let left = data.len() - ipos;
+        let mk = |op: Option<u8>| Place {
+            file: Some(path.to_path_buf()),
+            record: Some(RecordRef::Mcap {
+                offset: chunk_at,
+                opcode: op,
+                in_chunk: Some(ipos as u64),
+            }),
+        };
+        if left < 9 {
+            return Err(mcap_err(
+                mk(None),
+                "record header cut off at the end of the chunk",
+            ));
+        }
+        let op = data[ipos];
+        let rlen = le_u64(data, ipos + 1);
+        if rlen > (left - 9) as u64 {
+            return Err(mcap_err(
+                mk(Some(op)),
+                format!(
+                    "record declares {rlen} bytes, only {} left in the chunk",
+                    left - 9
+                ),
+            ));
+        }
+        let body = &data[ipos + 9..ipos + 9 + rlen as usize];
+        match op {
+            0x05 => {
+                if body.len() < 22 {
+                    let c = validate_record(op, body)
+                        .err()
+                        .unwrap_or_else(|| "message record shorter than 22 bytes".into());
+                    return Err(mcap_err(mk(Some(op)), c));
+                }
+                on_msg(MsgRef {
+                    channel_id: u16::from_le_bytes([body[0], body[1]]),
+                    sequence: le_u32(body, 2),
+                    log_time: le_u64(body, 6),
+                    publish_time: le_u64(body, 14),
+                    data: &body[22..],
+                    in_chunk: ipos as u64,
+                });
+            }
+            0x03 | 0x04 => {}
+            _ => {
+                return Err(mcap_err(
+                    mk(Some(op)),
+                    format!("opcode {op:#04x} is not allowed inside a chunk"),
+                ));
+            }
+        }
+        ipos += 9 + rlen as usize;
+    }
+    Ok(())
 }
 
 /// Walk the summary section (from the footer's `summary_start`) and validate every record, so
@@ -724,23 +924,11 @@ impl McapFile {
             channels.contains(&c) && start.is_none_or(|s| t >= s) && end.is_none_or(|e| t < e)
         };
         if let Some(summary) = &self.summary {
-            let mut chunks: Vec<mcap::records::ChunkIndex> = summary
-                .chunk_indexes
-                .iter()
-                .filter(|c| start.is_none_or(|s| c.message_end_time >= s))
-                .filter(|c| end.is_none_or(|e| c.message_start_time < e))
-                .filter(|c| {
-                    c.message_index_offsets.is_empty()
-                        || c.message_index_offsets.keys().any(|k| channels.contains(k))
-                })
-                .cloned()
-                .collect();
-            chunks.sort_by_key(|c| (c.message_start_time, c.chunk_start_offset));
-            let (rd, len) = self.src.open(&self.path)?;
+            let chunks = select_chunks(summary, channels, start, end);
             return Ok(Box::new(Indexed {
                 path: self.path.clone(),
-                rd,
-                len,
+                src: self.src.clone(),
+                buf: Vec::new(),
                 chunks,
                 next_chunk: 0,
                 heap: std::collections::BinaryHeap::new(),
@@ -786,6 +974,171 @@ impl McapFile {
     }
 }
 
+/// A message handed to a visitor, borrowed from the mapped file or a decompression buffer.
+pub(crate) struct RawRec<'a> {
+    pub channel_id: u16,
+    pub sequence: u32,
+    pub log_time: u64,
+    pub publish_time: u64,
+    pub data: &'a [u8],
+    pub record: RecordRef,
+}
+
+/// A selected message of a chunk group, located by chunk slot and data range.
+struct Entry {
+    log_time: u64,
+    publish_time: u64,
+    sequence: u32,
+    channel_id: u16,
+    slot: usize,
+    at: usize,
+    len: usize,
+    in_chunk: u64,
+}
+
+/// Visitor over borrowed messages.
+pub(crate) type Visit<'f> = dyn FnMut(RawRec<'_>) -> ControlFlow<()> + 'f;
+
+impl McapFile {
+    /// Whether [`McapFile::for_each_indexed`] can read this file (it has a usable summary).
+    pub(crate) fn indexed(&self) -> bool {
+        self.summary.is_some()
+    }
+
+    /// Visit the messages of `channels` in `[start, end)` in log-time order, borrowing every
+    /// payload: uncompressed chunks straight from the memory-mapped file, compressed ones from
+    /// decompression buffers reused across chunks. Same order as [`McapFile::messages`]: chunks
+    /// are taken in groups that overlap in time (usually one chunk each), and a group's
+    /// messages are stably sorted by log time when they are not already in order. `None` when
+    /// the file has no usable summary (then use [`McapFile::messages`]).
+    pub(crate) fn for_each_indexed(
+        &self,
+        channels: &[u16],
+        start: Option<u64>,
+        end: Option<u64>,
+        f: &mut Visit<'_>,
+    ) -> Option<Result<ControlFlow<()>>> {
+        let summary = self.summary.as_ref()?;
+        Some(self.visit(summary, channels, start, end, f))
+    }
+
+    fn visit(
+        &self,
+        summary: &mcap::Summary,
+        channels: &[u16],
+        start: Option<u64>,
+        end: Option<u64>,
+        f: &mut Visit<'_>,
+    ) -> Result<ControlFlow<()>> {
+        let chunks = select_chunks(summary, channels, start, end);
+        let bytes = self.src.bytes();
+        let mut bufs: Vec<Vec<u8>> = Vec::new();
+        let mut entries: Vec<Entry> = Vec::new();
+        let mut i = 0;
+        while i < chunks.len() {
+            let mut j = i + 1;
+            let mut max_end = chunks[i].message_end_time;
+            while j < chunks.len() && chunks[j].message_start_time <= max_end {
+                max_end = max_end.max(chunks[j].message_end_time);
+                j += 1;
+            }
+            let group = &chunks[i..j];
+            i = j;
+            let mut bodies = Vec::with_capacity(group.len());
+            for ci in group {
+                self.src.prefault(ci.chunk_start_offset, ci.chunk_length);
+                let place = Place::mcap(&self.path, ci.chunk_start_offset, Some(0x06));
+                let c = parse_chunk(&place, chunk_record(bytes, ci, &place)?)?;
+                bodies.push((place, c));
+            }
+            let compressed = bodies.iter().filter(|(_, c)| !c.is_uncompressed()).count();
+            if bufs.len() < compressed {
+                bufs.resize_with(compressed, Vec::new);
+            }
+            let mut free = bufs.iter_mut();
+            let mut datas: Vec<&[u8]> = Vec::with_capacity(group.len());
+            for (place, c) in &bodies {
+                datas.push(if c.is_uncompressed() {
+                    c.borrowed(place)?
+                } else {
+                    match free.next() {
+                        Some(buf) => c.data(place, buf)?,
+                        None => return Err(mcap_err(place.clone(), "no decompression buffer")),
+                    }
+                });
+            }
+            let mut sorted = true;
+            let mut last = 0u64;
+            for (slot, (data, ci)) in datas.iter().zip(group).enumerate() {
+                walk_chunk(&self.path, ci.chunk_start_offset, data, |m| {
+                    if channels.contains(&m.channel_id)
+                        && start.is_none_or(|s| m.log_time >= s)
+                        && end.is_none_or(|e| m.log_time < e)
+                    {
+                        sorted &= m.log_time >= last;
+                        last = m.log_time;
+                        entries.push(Entry {
+                            log_time: m.log_time,
+                            publish_time: m.publish_time,
+                            sequence: m.sequence,
+                            channel_id: m.channel_id,
+                            slot,
+                            at: m.in_chunk as usize + 9 + 22,
+                            len: m.data.len(),
+                            in_chunk: m.in_chunk,
+                        });
+                    }
+                })?;
+            }
+            if !sorted {
+                entries.sort_by_key(|e| e.log_time);
+            }
+            for (e, ci) in entries.iter().map(|e| (e, &group[e.slot])) {
+                let flow = f(RawRec {
+                    channel_id: e.channel_id,
+                    sequence: e.sequence,
+                    log_time: e.log_time,
+                    publish_time: e.publish_time,
+                    data: &datas[e.slot][e.at..e.at + e.len],
+                    record: RecordRef::Mcap {
+                        offset: ci.chunk_start_offset,
+                        opcode: Some(0x05),
+                        in_chunk: Some(e.in_chunk),
+                    },
+                });
+                if flow.is_break() {
+                    return Ok(flow);
+                }
+            }
+            entries.clear();
+        }
+        Ok(ControlFlow::Continue(()))
+    }
+}
+
+/// The chunks that may hold messages of `channels` in `[start, end)`, in the order the readers
+/// load them: by message start time, then file offset.
+fn select_chunks(
+    summary: &mcap::Summary,
+    channels: &[u16],
+    start: Option<u64>,
+    end: Option<u64>,
+) -> Vec<mcap::records::ChunkIndex> {
+    let mut chunks: Vec<mcap::records::ChunkIndex> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| start.is_none_or(|s| c.message_end_time >= s))
+        .filter(|c| end.is_none_or(|e| c.message_start_time < e))
+        .filter(|c| {
+            c.message_index_offsets.is_empty()
+                || c.message_index_offsets.keys().any(|k| channels.contains(k))
+        })
+        .cloned()
+        .collect();
+    chunks.sort_by_key(|c| (c.message_start_time, c.chunk_start_offset));
+    chunks
+}
+
 /// A message waiting in the indexed reader's merge heap, ordered by (log time, load order).
 struct Pending(RawMcapMessage, u64);
 
@@ -812,8 +1165,9 @@ impl Ord for Pending {
 /// log-time order even when chunks overlap. Every record is validated before parsing.
 struct Indexed {
     path: PathBuf,
-    rd: Box<dyn ReadSeek>,
-    len: u64,
+    src: Source,
+    /// Decompression buffer, reused from chunk to chunk.
+    buf: Vec<u8>,
     chunks: Vec<mcap::records::ChunkIndex>,
     next_chunk: usize,
     heap: std::collections::BinaryHeap<Pending>,
@@ -826,74 +1180,66 @@ struct Indexed {
 
 impl Indexed {
     fn load_chunk(&mut self, ci: &mcap::records::ChunkIndex) -> Result<()> {
+        let src = self.src.clone();
         let at = ci.chunk_start_offset;
         let place = Place::mcap(&self.path, at, Some(0x06));
-        if ci.chunk_length < 9 || at.saturating_add(ci.chunk_length) > self.len {
-            return Err(mcap_err(place, "chunk index points outside the file"));
-        }
-        self.rd
-            .seek(SeekFrom::Start(at))
-            .map_err(|e| io_err(&self.path, e))?;
-        let mut rec = vec![0u8; ci.chunk_length as usize];
-        self.rd
-            .read_exact(&mut rec)
-            .map_err(|e| io_err(&self.path, e))?;
-        let n = u64::from_le_bytes(rec[1..9].try_into().unwrap_or([0; 8]));
-        if rec[0] != 0x06 || n != ci.chunk_length - 9 {
-            return Err(mcap_err(
-                place,
-                "chunk index does not point at a chunk record of its length",
-            ));
-        }
-        let data = Scanner::decompress(&place, &rec[9..])?;
-        let mut ipos = 0usize;
-        while ipos < data.len() {
-            let left = data.len() - ipos;
-            let mk = |op: Option<u8>| Place {
-                file: Some(self.path.clone()),
-                record: Some(RecordRef::Mcap {
-                    offset: at,
-                    opcode: op,
-                    in_chunk: Some(ipos as u64),
-                }),
-            };
-            if left < 9 {
-                return Err(mcap_err(
-                    mk(None),
-                    "record header cut off at the end of the chunk",
+        src.prefault(at, ci.chunk_length);
+        let body = chunk_record(src.bytes(), ci, &place)?;
+        let chunk = parse_chunk(&place, body)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        let data = chunk.data(&place, &mut buf)?;
+        let (chans, start, end) = (&self.chans, self.start, self.end);
+        let (heap, order) = (&mut self.heap, &mut self.order);
+        let r = walk_chunk(&self.path, at, data, |m| {
+            if chans.contains(&m.channel_id)
+                && start.is_none_or(|s| m.log_time >= s)
+                && end.is_none_or(|e| m.log_time < e)
+            {
+                *order += 1;
+                heap.push(Pending(
+                    RawMcapMessage {
+                        channel_id: m.channel_id,
+                        sequence: m.sequence,
+                        log_time: m.log_time,
+                        publish_time: m.publish_time,
+                        data: m.data.to_vec(),
+                        record: RecordRef::Mcap {
+                            offset: at,
+                            opcode: Some(0x05),
+                            in_chunk: Some(m.in_chunk),
+                        },
+                    },
+                    *order,
                 ));
             }
-            let op = data[ipos];
-            let rlen = u64::from_le_bytes(data[ipos + 1..ipos + 9].try_into().unwrap_or([0; 8]));
-            if rlen > (left - 9) as u64 {
-                return Err(mcap_err(
-                    mk(Some(op)),
-                    format!(
-                        "record declares {rlen} bytes, only {} left in the chunk",
-                        left - 9
-                    ),
-                ));
-            }
-            let body = &data[ipos + 9..ipos + 9 + rlen as usize];
-            if op == 0x05 {
-                if let ScanRec::Message(m) = Scanner::parse(op, body, &mk(Some(op)))?
-                    && self.chans.contains(&m.channel_id)
-                    && self.start.is_none_or(|s| m.log_time >= s)
-                    && self.end.is_none_or(|e| m.log_time < e)
-                {
-                    self.order += 1;
-                    self.heap.push(Pending(m, self.order));
-                }
-            } else if !matches!(op, 0x03 | 0x04) {
-                return Err(mcap_err(
-                    mk(Some(op)),
-                    format!("opcode {op:#04x} is not allowed inside a chunk"),
-                ));
-            }
-            ipos += 9 + rlen as usize;
-        }
-        Ok(())
+        });
+        self.buf = buf;
+        r
     }
+}
+
+/// The body of the Chunk record a chunk index points at, checked against the index.
+fn chunk_record<'b>(
+    bytes: &'b [u8],
+    ci: &mcap::records::ChunkIndex,
+    place: &Place,
+) -> Result<&'b [u8]> {
+    let at = ci.chunk_start_offset;
+    let len = bytes.len() as u64;
+    if ci.chunk_length < 9 || at.saturating_add(ci.chunk_length) > len {
+        return Err(mcap_err(
+            place.clone(),
+            "chunk index points outside the file",
+        ));
+    }
+    let rec = &bytes[at as usize..(at + ci.chunk_length) as usize];
+    if rec[0] != 0x06 || le_u64(rec, 1) != ci.chunk_length - 9 {
+        return Err(mcap_err(
+            place.clone(),
+            "chunk index does not point at a chunk record of its length",
+        ));
+    }
+    Ok(&rec[9..])
 }
 
 impl Iterator for Indexed {

@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::io::Read;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
@@ -33,6 +34,61 @@ pub struct BagMessage {
     pub file_index: usize,
     /// The record or row the message came from (for error messages).
     pub record: RecordRef,
+}
+
+/// One message borrowed from a bag by [`Bag::for_each_raw`]: topic, times and the raw
+/// serialized bytes, pointing into the memory-mapped file (uncompressed MCAP chunks) or a
+/// decompression buffer. Valid only during the visitor call; [`RawMessage::to_owned`] copies it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawMessage<'a> {
+    /// Topic name.
+    pub topic: &'a str,
+    /// Index of the topic in [`BagInfo::topics`].
+    pub topic_index: usize,
+    /// Log (receive) time in ns since the epoch.
+    pub log_time_ns: u64,
+    /// Publish time in ns, when the storage records one (MCAP; `None` for sqlite3).
+    pub publish_time_ns: Option<u64>,
+    /// MCAP sequence number (`None` for sqlite3).
+    pub sequence: Option<u32>,
+    /// The serialized message (CDR with its encapsulation header for ROS 2 bags).
+    pub data: &'a [u8],
+    /// Index of the storage file in [`BagInfo::files`].
+    pub file_index: usize,
+    /// The record or row the message came from (for error messages).
+    pub record: RecordRef,
+}
+
+impl RawMessage<'_> {
+    /// An owning copy.
+    pub fn to_owned(&self) -> BagMessage {
+        BagMessage {
+            topic: Arc::from(self.topic),
+            topic_index: self.topic_index,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: self.data.to_vec(),
+            file_index: self.file_index,
+            record: self.record.clone(),
+        }
+    }
+}
+
+impl BagMessage {
+    /// A borrowed view (what [`Bag::for_each_raw`] hands out).
+    pub fn as_raw(&self) -> RawMessage<'_> {
+        RawMessage {
+            topic: &self.topic,
+            topic_index: self.topic_index,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: &self.data,
+            file_index: self.file_index,
+            record: self.record.clone(),
+        }
+    }
 }
 
 /// Which messages to read: topics (all when empty) and a log-time range `[start_ns, end_ns)`.
@@ -150,7 +206,7 @@ fn parse_metadata(text: &str, place: &Place) -> Result<DirMetadata> {
         place: place.clone(),
         cause: c,
     };
-    let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| err(e.to_string()))?;
+    let doc: serde_yaml::Value = crate::yaml::from_str(text).map_err(|e| err(e.to_string()))?;
     let info = doc.get("rosbag2_bagfile_information").unwrap_or(&doc);
     if !info.is_mapping() {
         return Err(err("not a mapping".into()));
@@ -261,17 +317,11 @@ fn open_storage(path: &Path) -> Result<Storage> {
         )?));
     }
     match sniff(path)? {
-        Some(StorageId::Mcap) => Ok(Storage::Mcap(McapFile::open(
-            path,
-            Source::File(path.to_path_buf()),
-        )?)),
+        Some(StorageId::Mcap) => Ok(Storage::Mcap(McapFile::open(path, Source::map(path)?)?)),
         Some(StorageId::Sqlite3) => Ok(Storage::Sqlite(SqliteFile::open(path)?)),
         None if name.ends_with(".mcap") => {
             // Let the MCAP reader produce its precise error (empty, wrong magic).
-            Ok(Storage::Mcap(McapFile::open(
-                path,
-                Source::File(path.to_path_buf()),
-            )?))
+            Ok(Storage::Mcap(McapFile::open(path, Source::map(path)?)?))
         }
         None if name.ends_with(".db3") => Ok(Storage::Sqlite(SqliteFile::open(path)?)),
         None => Err(not_a_bag(
@@ -661,27 +711,46 @@ impl Bag {
 
     /// Decode a message with the schema-driven decoder.
     pub fn decode(&self, msg: &BagMessage) -> Result<MessageValue> {
+        self.decode_raw(&msg.as_raw())
+    }
+
+    /// Decode a borrowed message with the schema-driven decoder.
+    pub fn decode_raw(&self, msg: &RawMessage<'_>) -> Result<MessageValue> {
         let schema = self.schema_at(msg.topic_index)?;
-        schema
-            .decode(&msg.data)
-            .map_err(|e| e.at(&self.place_of(msg)))
+        schema.decode(msg.data).map_err(|e| {
+            e.at(&Place {
+                file: self.info.files.get(msg.file_index).cloned(),
+                record: Some(msg.record.clone()),
+            })
+        })
     }
 
     /// Decode a message into a ste-msgs type. The topic's type must be `T` (also when stored
     /// under its old name without `/msg/`).
     pub fn decode_typed<T: ste_msgs::RosMessage>(&self, msg: &BagMessage) -> Result<T> {
+        self.decode_typed_raw(&msg.as_raw())
+    }
+
+    /// [`Bag::decode_typed`] for a borrowed message.
+    pub fn decode_typed_raw<T: ste_msgs::RosMessage>(&self, msg: &RawMessage<'_>) -> Result<T> {
+        let place = || Place {
+            file: self.info.files.get(msg.file_index).cloned(),
+            record: Some(msg.record.clone()),
+        };
         let t = &self.info.topics[msg.topic_index];
-        let want = crate::schema::normalize_type_name(T::ROS_TYPE);
-        if crate::schema::normalize_type_name(&t.type_name) != want {
-            return Err(Error::Cdr {
-                place: self.place_of(msg),
-                type_name: want,
-                offset: 0,
-                field: "<root>".into(),
-                cause: format!("topic {} has type {}", t.name, t.type_name),
-            });
+        if t.type_name != T::ROS_TYPE {
+            let want = crate::schema::normalize_type_name(T::ROS_TYPE);
+            if crate::schema::normalize_type_name(&t.type_name) != want {
+                return Err(Error::Cdr {
+                    place: place(),
+                    type_name: want,
+                    offset: 0,
+                    field: "<root>".into(),
+                    cause: format!("topic {} has type {}", t.name, t.type_name),
+                });
+            }
         }
-        decode_typed::<T>(&msg.data).map_err(|e| e.at(&self.place_of(msg)))
+        decode_typed::<T>(msg.data).map_err(|e| e.at(&place()))
     }
 
     /// The place (file + record/row) of a message.
@@ -692,17 +761,121 @@ impl Bag {
         }
     }
 
+    fn wanted(&self, filter: &Filter) -> Result<Vec<usize>> {
+        if filter.topics.is_empty() {
+            Ok((0..self.info.topics.len()).collect())
+        } else {
+            filter.topics.iter().map(|t| self.topic_index(t)).collect()
+        }
+    }
+
+    /// Visit the messages passing `filter` with borrowed payloads, in the order of
+    /// [`Bag::messages`] (log time; ties: file order, then storage order), until `visit`
+    /// returns [`ControlFlow::Break`]. The first read error ends the walk and is returned.
+    ///
+    /// The zero-copy path: MCAP files with a usable summary are walked chunk by chunk; an
+    /// uncompressed chunk's payloads are slices of the memory-mapped file, a compressed chunk
+    /// is decompressed once into a buffer reused for the next chunks; no allocation per
+    /// message. Chunk CRCs are checked when the chunk header has one. Bags this path cannot
+    /// serve in order without copying (sqlite3, MCAP without summary, split bags whose files
+    /// overlap in time, per-message compression) go through [`Bag::messages`] and hand out
+    /// views of its owned messages.
+    ///
+    /// ```no_run
+    /// use std::ops::ControlFlow;
+    /// use ste_rosbag::{Bag, Filter};
+    /// let bag = Bag::open("bags/office_run")?;
+    /// let mut bytes = 0;
+    /// bag.for_each_raw(&Filter::topics(["/scan"]), |m| {
+    ///     bytes += m.data.len();
+    ///     ControlFlow::Continue(())
+    /// })?;
+    /// # Ok::<(), ste_rosbag::Error>(())
+    /// ```
+    pub fn for_each_raw<F>(&self, filter: &Filter, mut visit: F) -> Result<()>
+    where
+        F: FnMut(RawMessage<'_>) -> ControlFlow<()>,
+    {
+        let wanted = self.wanted(filter)?;
+        // (file index, channels, start, end) of every file holding selected topics
+        let mut plan: Vec<(usize, Vec<u16>, u64, u64)> = Vec::new();
+        let mut fast = !self.message_zstd;
+        for (fi, fm) in self.files.iter().enumerate() {
+            let chans: Vec<u16> = fm
+                .topic_of
+                .iter()
+                .filter(|(_, t)| wanted.contains(t))
+                .filter_map(|(id, _)| u16::try_from(*id).ok())
+                .collect();
+            let Storage::Mcap(m) = &fm.storage else {
+                fast = false;
+                break;
+            };
+            if chans.is_empty() {
+                continue;
+            }
+            if !m.indexed() {
+                fast = false;
+                break;
+            }
+            plan.push((fi, chans, m.start.unwrap_or(0), m.end.unwrap_or(0)));
+        }
+        // Files must follow each other in time (ties resolved by file order, as the merge does).
+        plan.sort_by_key(|p| (p.2, p.0));
+        fast &= plan
+            .windows(2)
+            .all(|w| w[0].3 < w[1].2 || (w[0].3 == w[1].2 && w[0].0 < w[1].0));
+        if !fast {
+            for m in self.messages(filter)? {
+                if visit(m?.as_raw()).is_break() {
+                    break;
+                }
+            }
+            return Ok(());
+        }
+        for (fi, chans, _, _) in &plan {
+            let fm = &self.files[*fi];
+            let Storage::Mcap(m) = &fm.storage else {
+                continue;
+            };
+            let topics: Vec<(u16, usize)> = chans
+                .iter()
+                .map(|c| (*c, fm.topic_of.get(&i64::from(*c)).copied().unwrap_or(0)))
+                .collect();
+            let mut f = |r: crate::mcap_read::RawRec<'_>| {
+                let ti = topics
+                    .iter()
+                    .find(|(c, _)| *c == r.channel_id)
+                    .map_or(0, |t| t.1);
+                visit(RawMessage {
+                    topic: &self.topic_names[ti],
+                    topic_index: ti,
+                    log_time_ns: r.log_time,
+                    publish_time_ns: Some(r.publish_time),
+                    sequence: Some(r.sequence),
+                    data: r.data,
+                    file_index: *fi,
+                    record: r.record,
+                })
+            };
+            match m.for_each_indexed(chans, filter.start_ns, filter.end_ns, &mut f) {
+                Some(Ok(ControlFlow::Continue(()))) => {}
+                Some(Ok(ControlFlow::Break(()))) => return Ok(()),
+                Some(Err(e)) => return Err(e),
+                None => {
+                    return Err(Error::NotABag {
+                        place: Place::file(&m.path),
+                        cause: "summary vanished".into(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Messages passing `filter`, in log-time order (ties: file order, then storage order).
     pub fn messages(&self, filter: &Filter) -> Result<Messages<'_>> {
-        let wanted: Vec<usize> = if filter.topics.is_empty() {
-            (0..self.info.topics.len()).collect()
-        } else {
-            filter
-                .topics
-                .iter()
-                .map(|t| self.topic_index(t))
-                .collect::<Result<_>>()?
-        };
+        let wanted = self.wanted(filter)?;
         let mut sources = Vec::new();
         for (fi, fm) in self.files.iter().enumerate() {
             let ids: Vec<i64> = fm

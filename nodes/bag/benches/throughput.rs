@@ -20,6 +20,7 @@
 #![allow(clippy::unwrap_used)]
 
 use std::io::Read;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -52,30 +53,46 @@ fn root() -> PathBuf {
 fn read_decode_dynamic(path: &Path) -> u64 {
     let bag = Bag::open(path).unwrap();
     let mut n = 0;
-    for m in bag.messages(&Filter::all()).unwrap() {
-        let v = bag.decode(&m.unwrap()).unwrap();
+    bag.for_each_raw(&Filter::all(), |m| {
+        let v = bag.decode_raw(&m).unwrap();
         std::hint::black_box(&v);
         n += 1;
-    }
+        ControlFlow::Continue(())
+    })
+    .unwrap();
     n
 }
 
 fn read_decode_typed(path: &Path) -> u64 {
     let bag = Bag::open(path).unwrap();
     let mut n = 0;
-    for m in bag.messages(&Filter::all()).unwrap() {
-        let m = m.unwrap();
-        if &*m.topic == "/scan" {
-            std::hint::black_box(bag.decode_typed::<LaserScan>(&m).unwrap());
+    bag.for_each_raw(&Filter::all(), |m| {
+        if m.topic == "/scan" {
+            std::hint::black_box(bag.decode_typed_raw::<LaserScan>(&m).unwrap());
         } else {
-            std::hint::black_box(bag.decode_typed::<Imu>(&m).unwrap());
+            std::hint::black_box(bag.decode_typed_raw::<Imu>(&m).unwrap());
         }
         n += 1;
-    }
+        ControlFlow::Continue(())
+    })
+    .unwrap();
     n
 }
 
+/// Zero-copy: `Bag::open` + `Bag::for_each_raw` (borrowed payloads).
 fn read_raw(path: &Path) -> u64 {
+    let bag = Bag::open(path).unwrap();
+    let mut bytes = 0;
+    bag.for_each_raw(&Filter::all(), |m| {
+        bytes += std::hint::black_box(m.data).len() as u64;
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    bytes
+}
+
+/// Owning: `Bag::open` + `Bag::messages` (one `Vec` per payload).
+fn read_raw_owned(path: &Path) -> u64 {
     let bag = Bag::open(path).unwrap();
     let mut bytes = 0;
     for m in bag.messages(&Filter::all()).unwrap() {
@@ -141,11 +158,25 @@ fn main() {
         }
     }
 
+    let only = std::env::var("BENCH_ONLY").unwrap_or_default();
+    let want = |part: &str| only.is_empty() || only.split(',').any(|p| p == part);
+    if want("decode") {
+        decode_table(reps, &python, &mumble, &files);
+    }
+    if want("raw") {
+        raw_table(reps, &mumble, &files);
+    }
+    if want("write") {
+        write_table(reps, &mumble, &files);
+    }
+}
+
+fn decode_table(reps: usize, python: &Path, mumble: &Path, files: &[PathBuf]) {
     // rosbags, same files, same run.
-    let out = Command::new(&python)
+    let out = Command::new(python)
         .arg(root().join("tests/oracles/bag_tool_bench_rosbags.py"))
         .arg(reps.to_string())
-        .args(&files)
+        .args(files)
         .output()
         .unwrap();
     assert!(
@@ -176,7 +207,7 @@ fn main() {
             .iter()
             .map(|t| t.as_f64().unwrap())
             .fold(f64::MAX, f64::min);
-        let rel = path.strip_prefix(&mumble).unwrap_or(path);
+        let rel = path.strip_prefix(mumble).unwrap_or(path);
         rows.push(Row {
             name: rel.display().to_string(),
             messages: n,
@@ -217,13 +248,17 @@ fn main() {
         tm as f64 / tt,
         tr / tt
     );
+}
 
+fn raw_table(reps: usize, mumble: &Path, files: &[PathBuf]) {
     println!(
         "### Raw MCAP read vs plain sequential read (best of {reps}; file MB/s, page-cached)\n"
     );
-    println!("| file | size | plain read | ours, raw messages | ratio |");
-    println!("|---|---:|---:|---:|---:|");
-    let (mut tb, mut tp, mut to) = (0u64, 0.0, 0.0);
+    println!(
+        "| file | size | plain read | ours, borrowed (`for_each_raw`) | ratio | ours, owning (`messages`) | ratio |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let (mut tb, mut tp, mut to, mut tw) = (0u64, 0.0, 0.0, 0.0);
     for path in files
         .iter()
         .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
@@ -232,28 +267,37 @@ fn main() {
         read_plain(path);
         let (plain, got) = best(reps * 4, || read_plain(path));
         assert_eq!(got, size);
-        let (raw, _) = best(reps, || read_raw(path));
+        let (raw, b1) = best(reps * 4, || read_raw(path));
+        let (owned, b2) = best(reps, || read_raw_owned(path));
+        assert_eq!(b1, b2, "same payload bytes");
         let mbs = |d: Duration| size as f64 / 1e6 / d.as_secs_f64();
         println!(
-            "| {} | {:.2} MB | {:.0} | {:.0} | {:.0} % |",
-            path.strip_prefix(&mumble).unwrap_or(path).display(),
+            "| {} | {:.2} MB | {:.0} | {:.0} | {:.0} % | {:.0} | {:.0} % |",
+            path.strip_prefix(mumble).unwrap_or(path).display(),
             size as f64 / 1e6,
             mbs(plain),
             mbs(raw),
-            100.0 * plain.as_secs_f64() / raw.as_secs_f64()
+            100.0 * plain.as_secs_f64() / raw.as_secs_f64(),
+            mbs(owned),
+            100.0 * plain.as_secs_f64() / owned.as_secs_f64()
         );
         tb += size;
         tp += plain.as_secs_f64();
         to += raw.as_secs_f64();
+        tw += owned.as_secs_f64();
     }
     println!(
-        "| **all** | {:.2} MB | {:.0} | {:.0} | **{:.0} %** |\n",
+        "| **all** | {:.2} MB | {:.0} | {:.0} | **{:.0} %** | {:.0} | {:.0} % |\n",
         tb as f64 / 1e6,
         tb as f64 / 1e6 / tp,
         tb as f64 / 1e6 / to,
-        100.0 * tp / to
+        100.0 * tp / to,
+        tb as f64 / 1e6 / tw,
+        100.0 * tp / tw
     );
+}
 
+fn write_table(reps: usize, mumble: &Path, files: &[PathBuf]) {
     // Writer: the LaserScan payloads of the largest Mumble MCAP, written 4 times over.
     let src = files
         .iter()
@@ -292,7 +336,7 @@ fn main() {
     println!("|---|---:|---:|---:|---:|");
     println!(
         "| {} `/scan` ×{rounds} | {n} | {:.0} | {:.0} | {:.2} MB |",
-        src.strip_prefix(&mumble).unwrap_or(src).display(),
+        src.strip_prefix(mumble).unwrap_or(src).display(),
         n as f64 / write.as_secs_f64(),
         bytes as f64 / 1e6 / write.as_secs_f64(),
         std::fs::metadata(&out).unwrap().len() as f64 / 1e6
