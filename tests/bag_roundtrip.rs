@@ -38,15 +38,22 @@ fn bag_roundtrip_rosbags_written_bags_read_by_ours() {
             let m = m.expect("msg");
             let typed: sensor_msgs::LaserScan = bag.decode_typed(&m).expect("typed");
             let dynamic = bag.decode(&m).expect("dynamic");
-            let Some(ste_rosbag::Value::Array(r)) = dynamic.get("ranges") else {
+            let Some(ste_rosbag::Value::F32s(r)) = dynamic.get("ranges") else {
                 panic!("ranges")
             };
             assert_eq!(r.len(), typed.ranges.len());
             for (a, b) in r.iter().zip(&typed.ranges) {
-                let ste_rosbag::Value::F32(a) = a else {
-                    panic!("f32")
-                };
                 assert!(a.to_bits() == b.to_bits());
+            }
+            let ranges = dynamic.get("ranges").expect("ranges");
+            assert_eq!(ranges.len(), Some(typed.ranges.len()));
+            if let Some(last) = typed.ranges.last() {
+                let e = ranges.elem(typed.ranges.len() - 1).expect("elem");
+                assert_eq!(e, ste_rosbag::Value::F32(*last));
+                assert_eq!(
+                    e.as_f64().map(f64::to_bits),
+                    Some(f64::from(*last).to_bits())
+                );
             }
         }
     }

@@ -196,24 +196,77 @@ fn array(s: &Schema, rd: &mut Reader<'_>, e: &ElemType, n: usize) -> R<Value> {
         ));
     }
     if let ElemType::Primitive(p) = e {
-        match p {
-            Primitive::U8 | Primitive::Byte | Primitive::Char => {
-                return Ok(Value::Bytes(rd.take(n)?.to_vec()));
-            }
-            _ => {
-                let mut out = Vec::with_capacity(n);
-                for i in 0..n {
-                    out.push(with_path(rd.prim(*p), || format!("[{i}]"))?);
-                }
-                return Ok(Value::Array(out));
-            }
-        }
+        return prim_array(rd, *p, n);
     }
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
         out.push(with_path(elem(s, rd, e), || format!("[{i}]"))?);
     }
     Ok(Value::Array(out))
+}
+
+/// Little- or big-endian numbers of type `$t` from `$bytes` (a multiple of its size).
+macro_rules! numbers {
+    ($bytes:expr, $le:expr, $t:ty) => {{
+        const W: usize = std::mem::size_of::<$t>();
+        let chunks = $bytes.chunks_exact(W);
+        let v: Vec<$t> = if $le {
+            chunks
+                .map(|c| <$t>::from_le_bytes(c.try_into().unwrap_or([0; W])))
+                .collect()
+        } else {
+            chunks
+                .map(|c| <$t>::from_be_bytes(c.try_into().unwrap_or([0; W])))
+                .collect()
+        };
+        v
+    }};
+}
+
+/// An array or sequence of `n` primitives, decoded by one bounds check and a bulk conversion
+/// (CDR aligns the first element; the others follow without padding).
+fn prim_array(rd: &mut Reader<'_>, p: Primitive, n: usize) -> R<Value> {
+    let size = p.size();
+    if n > 0 && size > 1 {
+        rd.align(size)?;
+    }
+    let start = rd.pos;
+    let left = rd.remaining();
+    let Ok(bytes) = rd.take(n.saturating_mul(size)) else {
+        // name the first element that does not fit, as an element-wise decoder would
+        let i = left / size;
+        return Err(Fail {
+            offset: start + i * size,
+            cause: format!(
+                "payload shorter than declared: need {size} bytes, {} left",
+                left - i * size
+            ),
+            path: vec![format!("[{i}]")],
+        });
+    };
+    let le = rd.le;
+    Ok(match p {
+        Primitive::U8 | Primitive::Byte | Primitive::Char => Value::Bytes(bytes.to_vec()),
+        Primitive::Bool => {
+            if let Some(i) = bytes.iter().position(|&b| b > 1) {
+                return Err(Fail {
+                    offset: start + i,
+                    cause: format!("bool byte is {}, not 0 or 1", bytes[i]),
+                    path: vec![format!("[{i}]")],
+                });
+            }
+            Value::Bools(bytes.iter().map(|&b| b == 1).collect())
+        }
+        Primitive::I8 => Value::I8s(bytes.iter().map(|&b| b as i8).collect()),
+        Primitive::I16 => Value::I16s(numbers!(bytes, le, i16)),
+        Primitive::U16 => Value::U16s(numbers!(bytes, le, u16)),
+        Primitive::I32 => Value::I32s(numbers!(bytes, le, i32)),
+        Primitive::U32 => Value::U32s(numbers!(bytes, le, u32)),
+        Primitive::I64 => Value::I64s(numbers!(bytes, le, i64)),
+        Primitive::U64 => Value::U64s(numbers!(bytes, le, u64)),
+        Primitive::F32 => Value::F32s(numbers!(bytes, le, f32)),
+        Primitive::F64 => Value::F64s(numbers!(bytes, le, f64)),
+    })
 }
 
 fn message(s: &Schema, rd: &mut Reader<'_>, idx: usize) -> R<MessageValue> {
@@ -383,5 +436,103 @@ mod tests {
         let v = s.decode(&[0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 2]).unwrap();
         assert_eq!(v.get("a"), Some(&Value::U16(1)));
         assert_eq!(v.get("b"), Some(&Value::U32(2)));
+    }
+
+    /// The element-wise decoding the bulk path replaced: one `prim` per element.
+    fn elementwise(rd: &mut Reader<'_>, p: Primitive, n: usize) -> R<Vec<Value>> {
+        (0..n).map(|_| rd.prim(p)).collect()
+    }
+
+    const PRIMS: [Primitive; 13] = [
+        Primitive::Bool,
+        Primitive::Byte,
+        Primitive::Char,
+        Primitive::I8,
+        Primitive::U8,
+        Primitive::I16,
+        Primitive::U16,
+        Primitive::I32,
+        Primitive::U32,
+        Primitive::I64,
+        Primitive::U64,
+        Primitive::F32,
+        Primitive::F64,
+    ];
+
+    proptest::proptest! {
+        /// Typed arrays decode to the same elements, consume the same bytes and fail on the
+        /// same inputs as element-wise decoding, for every primitive, both byte orders, any
+        /// start offset (alignment) and arbitrary (also bool-invalid, short) payloads.
+        #[test]
+        fn bulk_arrays_equal_elementwise(
+            pi in 0usize..13,
+            n in 0usize..40,
+            skip in 0usize..8,
+            le in proptest::bool::ANY,
+            body in proptest::collection::vec(0u8..=255, 0..400),
+            bools01 in proptest::bool::ANY,
+        ) {
+            let p = PRIMS[pi];
+            let mut buf = vec![0, u8::from(le), 0, 0];
+            buf.extend(body.iter().map(|b| if bools01 && p == Primitive::Bool { b & 1 } else { *b }));
+            let skip = skip.min(buf.len() - 4);
+            let mut a = Reader { buf: &buf, pos: 4 + skip, le };
+            let mut b = Reader { buf: &buf, pos: 4 + skip, le };
+            let bulk = prim_array(&mut a, p, n);
+            let each = if n > 0 && p.size() > 1 { b.align(p.size()) } else { Ok(()) }
+                .and_then(|()| elementwise(&mut b, p, n));
+            match (bulk, each) {
+                (Ok(v), Ok(e)) => {
+                    proptest::prop_assert_eq!(v.len(), Some(n));
+                    let got = v.to_values().unwrap();
+                    proptest::prop_assert_eq!(got.len(), e.len());
+                    for (x, y) in got.iter().zip(&e) {
+                        // bit-exact (NaN payloads included)
+                        proptest::prop_assert_eq!(format!("{x:?}"), format!("{y:?}"));
+                    }
+                    proptest::prop_assert_eq!(a.pos, b.pos);
+                    proptest::prop_assert_eq!(
+                        serde_json::to_string(&v).unwrap(),
+                        serde_json::to_string(&Value::Array(e)).unwrap()
+                    );
+                }
+                (Err(x), Err(y)) => {
+                    proptest::prop_assert_eq!(x.offset, y.offset);
+                    proptest::prop_assert_eq!(x.cause, y.cause);
+                }
+                (x, y) => proptest::prop_assert!(false, "bulk {:?} vs element-wise {:?}", x.is_ok(), y.is_ok()),
+            }
+        }
+    }
+
+    #[test]
+    fn typed_array_accessors() {
+        let s = Schema::parse("t/msg/A", "int16[] a\nbool[2] b\nfloat64[] c\n").unwrap();
+        let mut p = vec![0, 1, 0, 0];
+        p.extend(2u32.to_le_bytes());
+        p.extend((-2i16).to_le_bytes());
+        p.extend(7i16.to_le_bytes());
+        p.extend([1, 0]); // bools
+        p.extend([0, 0]); // align 4
+        p.extend(1u32.to_le_bytes()); // already 8-aligned after it
+        p.extend(f64::NEG_INFINITY.to_le_bytes());
+        let v = s.decode(&p).unwrap();
+        assert_eq!(v.get("a"), Some(&Value::I16s(vec![-2, 7])));
+        assert_eq!(v.get("b"), Some(&Value::Bools(vec![true, false])));
+        let a = v.get("a").unwrap();
+        assert_eq!(a.elem(1).and_then(|e| e.as_f64()), Some(7.0));
+        assert_eq!(a.elem(2), None);
+        assert_eq!(a.as_f64s(), Some(vec![-2.0, 7.0]));
+        assert!(!a.is_empty());
+        assert_eq!(Value::I8(1).len(), None);
+        assert_eq!(
+            serde_json::to_string(&v).unwrap(),
+            r#"{"a":[-2,7],"b":[true,false],"c":["-Infinity"]}"#
+        );
+        // a bad bool names the element
+        let mut bad = p.clone();
+        bad[12] = 2;
+        let e = s.decode(&bad).unwrap_err().to_string();
+        assert!(e.contains("b[0]") && e.contains("bool byte is 2"), "{e}");
     }
 }

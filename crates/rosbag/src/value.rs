@@ -5,6 +5,11 @@
 //! shortest `f32` representation); `uint8[]`/`byte[]`/`char[]` (fixed or sequence) become arrays
 //! of numbers 0..=255; strings become JSON strings. JSON has no NaN or infinity, so non-finite
 //! floats are written as the strings `"NaN"`, `"Infinity"` and `"-Infinity"`.
+//!
+//! Arrays and sequences of primitives are held as typed vectors ([`Value::F32s`],
+//! [`Value::Bytes`], ...; decoded by bulk copies), not as one [`Value`] per element; their JSON
+//! is the same as that of the equivalent [`Value::Array`]. [`Value::len`], [`Value::elem`],
+//! [`Value::to_values`] and [`Value::as_f64s`] read elements of either form.
 
 use std::sync::Arc;
 
@@ -41,7 +46,27 @@ pub enum Value {
     String(String),
     /// `uint8`/`byte`/`char` arrays and sequences.
     Bytes(Vec<u8>),
-    /// Any other array or sequence.
+    /// `bool` arrays and sequences.
+    Bools(Vec<bool>),
+    /// `int8` arrays and sequences.
+    I8s(Vec<i8>),
+    /// `int16` arrays and sequences.
+    I16s(Vec<i16>),
+    /// `uint16` arrays and sequences.
+    U16s(Vec<u16>),
+    /// `int32` arrays and sequences.
+    I32s(Vec<i32>),
+    /// `uint32` arrays and sequences.
+    U32s(Vec<u32>),
+    /// `int64` arrays and sequences.
+    I64s(Vec<i64>),
+    /// `uint64` arrays and sequences.
+    U64s(Vec<u64>),
+    /// `float32` arrays and sequences.
+    F32s(Vec<f32>),
+    /// `float64` arrays and sequences.
+    F64s(Vec<f64>),
+    /// Arrays and sequences of strings and messages.
     Array(Vec<Value>),
     /// A nested message.
     Message(MessageValue),
@@ -123,6 +148,75 @@ impl Value {
             _ => return None,
         })
     }
+    /// Number of elements, for arrays and sequences (typed or not).
+    pub fn len(&self) -> Option<usize> {
+        Some(match self {
+            Value::Bytes(v) => v.len(),
+            Value::Bools(v) => v.len(),
+            Value::I8s(v) => v.len(),
+            Value::I16s(v) => v.len(),
+            Value::U16s(v) => v.len(),
+            Value::I32s(v) => v.len(),
+            Value::U32s(v) => v.len(),
+            Value::I64s(v) => v.len(),
+            Value::U64s(v) => v.len(),
+            Value::F32s(v) => v.len(),
+            Value::F64s(v) => v.len(),
+            Value::Array(v) => v.len(),
+            _ => return None,
+        })
+    }
+    /// Whether this is an array or sequence without elements (`false` for non-arrays).
+    pub fn is_empty(&self) -> bool {
+        self.len() == Some(0)
+    }
+    /// Element `i` of an array or sequence, as a scalar [`Value`] for typed arrays (so
+    /// `v.elem(3)?.as_f64()` works on any numeric array).
+    pub fn elem(&self, i: usize) -> Option<Value> {
+        Some(match self {
+            Value::Bytes(v) => Value::U8(*v.get(i)?),
+            Value::Bools(v) => Value::Bool(*v.get(i)?),
+            Value::I8s(v) => Value::I8(*v.get(i)?),
+            Value::I16s(v) => Value::I16(*v.get(i)?),
+            Value::U16s(v) => Value::U16(*v.get(i)?),
+            Value::I32s(v) => Value::I32(*v.get(i)?),
+            Value::U32s(v) => Value::U32(*v.get(i)?),
+            Value::I64s(v) => Value::I64(*v.get(i)?),
+            Value::U64s(v) => Value::U64(*v.get(i)?),
+            Value::F32s(v) => Value::F32(*v.get(i)?),
+            Value::F64s(v) => Value::F64(*v.get(i)?),
+            Value::Array(v) => v.get(i)?.clone(),
+            _ => return None,
+        })
+    }
+    /// The elements of an array or sequence as [`Value`]s (typed arrays expanded).
+    pub fn to_values(&self) -> Option<Vec<Value>> {
+        match self {
+            Value::Array(v) => Some(v.clone()),
+            _ => (0..self.len()?).map(|i| self.elem(i)).collect(),
+        }
+    }
+    /// The elements of a numeric array or sequence as f64 (see [`Value::as_f64`]).
+    pub fn as_f64s(&self) -> Option<Vec<f64>> {
+        fn conv<T: Copy>(v: &[T], f: impl Fn(T) -> f64) -> Option<Vec<f64>> {
+            Some(v.iter().map(|x| f(*x)).collect())
+        }
+        match self {
+            Value::Bytes(v) => conv(v, f64::from),
+            Value::Bools(v) => conv(v, |b| f64::from(u8::from(b))),
+            Value::I8s(v) => conv(v, f64::from),
+            Value::I16s(v) => conv(v, f64::from),
+            Value::U16s(v) => conv(v, f64::from),
+            Value::I32s(v) => conv(v, f64::from),
+            Value::U32s(v) => conv(v, f64::from),
+            Value::I64s(v) => conv(v, |x| x as f64),
+            Value::U64s(v) => conv(v, |x| x as f64),
+            Value::F32s(v) => conv(v, f64::from),
+            Value::F64s(v) => Some(v.clone()),
+            Value::Array(v) => v.iter().map(Value::as_f64).collect(),
+            _ => None,
+        }
+    }
     /// The string, for string values.
     pub fn as_str(&self) -> Option<&str> {
         match self {
@@ -162,6 +256,30 @@ fn ser_f32<S: serde::Serializer>(v: f32, s: S) -> Result<S::Ok, S::Error> {
     }
 }
 
+fn plain_seq<S: serde::Serializer, T: serde::Serialize>(s: S, v: &[T]) -> Result<S::Ok, S::Error> {
+    let mut seq = s.serialize_seq(Some(v.len()))?;
+    for x in v {
+        seq.serialize_element(x)?;
+    }
+    seq.end()
+}
+
+/// A `float32` element, serialized as [`Value::F32`] is.
+struct F32(f32);
+impl serde::Serialize for F32 {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        ser_f32(self.0, s)
+    }
+}
+
+/// A `float64` element, serialized as [`Value::F64`] is.
+struct F64(f64);
+impl serde::Serialize for F64 {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        ser_f64(self.0, s)
+    }
+}
+
 impl serde::Serialize for Value {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
@@ -177,10 +295,26 @@ impl serde::Serialize for Value {
             Value::F32(v) => ser_f32(*v, s),
             Value::F64(v) => ser_f64(*v, s),
             Value::String(v) => s.serialize_str(v),
-            Value::Bytes(b) => {
-                let mut seq = s.serialize_seq(Some(b.len()))?;
-                for x in b {
-                    seq.serialize_element(x)?;
+            Value::Bytes(b) => plain_seq(s, b),
+            Value::Bools(v) => plain_seq(s, v),
+            Value::I8s(v) => plain_seq(s, v),
+            Value::I16s(v) => plain_seq(s, v),
+            Value::U16s(v) => plain_seq(s, v),
+            Value::I32s(v) => plain_seq(s, v),
+            Value::U32s(v) => plain_seq(s, v),
+            Value::I64s(v) => plain_seq(s, v),
+            Value::U64s(v) => plain_seq(s, v),
+            Value::F32s(v) => {
+                let mut seq = s.serialize_seq(Some(v.len()))?;
+                for x in v {
+                    seq.serialize_element(&F32(*x))?;
+                }
+                seq.end()
+            }
+            Value::F64s(v) => {
+                let mut seq = s.serialize_seq(Some(v.len()))?;
+                for x in v {
+                    seq.serialize_element(&F64(*x))?;
                 }
                 seq.end()
             }

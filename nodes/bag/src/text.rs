@@ -124,11 +124,11 @@ fn write_field(
                 write_message_yaml(out, m, indent + 2, opts)
             }
         }
-        Value::Bytes(b) => {
-            let items: Vec<Value> = b.iter().map(|x| Value::U8(*x)).collect();
+        Value::Array(items) => write_list(out, &pad, name, items, indent, opts),
+        typed if typed.len().is_some() => {
+            let items = typed.to_values().unwrap_or_default();
             write_list(out, &pad, name, &items, indent, opts)
         }
-        Value::Array(items) => write_list(out, &pad, name, items, indent, opts),
         Value::String(s) => writeln!(
             out,
             "{pad}{name}: {}",
@@ -171,7 +171,7 @@ fn write_list(
                     writeln!(out, "{line}")?;
                 }
             }
-            Value::Array(_) | Value::Bytes(_) => {
+            nested if nested.len().is_some() => {
                 // Nested arrays do not occur in ROS messages; print inline as JSON.
                 writeln!(out, "{pad}- {}", item.to_json())?;
             }
@@ -199,6 +199,16 @@ fn write_list(
 /// convention of `ste_rosbag::value`); byte arrays are arrays of integers.
 pub fn write_json(out: &mut String, v: &Value) {
     use std::fmt::Write as _;
+    fn ints<T: std::fmt::Display>(out: &mut String, v: &[T]) {
+        out.push('[');
+        for (i, x) in v.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            let _ = write!(out, "{x}");
+        }
+        out.push(']');
+    }
     fn float(out: &mut String, x: f64) {
         if x.is_nan() {
             out.push_str("\"NaN\"");
@@ -241,13 +251,41 @@ pub fn write_json(out: &mut String, v: &Value) {
         Value::F32(x) => float(out, f64::from(*x)),
         Value::F64(x) => float(out, *x),
         Value::String(s) => out.push_str(&serde_json::Value::String(s.clone()).to_string()),
-        Value::Bytes(b) => {
+        Value::Bytes(v) => ints(out, v),
+        Value::Bools(v) => {
             out.push('[');
-            for (i, x) in b.iter().enumerate() {
+            for (i, x) in v.iter().enumerate() {
                 if i > 0 {
                     out.push(',');
                 }
-                let _ = write!(out, "{x}");
+                out.push_str(if *x { "true" } else { "false" });
+            }
+            out.push(']');
+        }
+        Value::I8s(v) => ints(out, v),
+        Value::I16s(v) => ints(out, v),
+        Value::U16s(v) => ints(out, v),
+        Value::I32s(v) => ints(out, v),
+        Value::U32s(v) => ints(out, v),
+        Value::I64s(v) => ints(out, v),
+        Value::U64s(v) => ints(out, v),
+        Value::F32s(v) => {
+            out.push('[');
+            for (i, x) in v.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                float(out, f64::from(*x));
+            }
+            out.push(']');
+        }
+        Value::F64s(v) => {
+            out.push('[');
+            for (i, x) in v.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                float(out, *x);
             }
             out.push(']');
         }
