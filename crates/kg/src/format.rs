@@ -58,6 +58,10 @@ pub mod names {
     pub const IVF_OFFSETS: &str = "ivf.offsets";
     /// `U32 [N]`: optional IVF node ids grouped by list.
     pub const IVF_IDS: &str = "ivf.ids";
+    /// `I8 [N, text_dim]`: optional int8 codes of the unit text embeddings, in `ivf.ids` order.
+    pub const IVF_CODES: &str = "ivf.codes";
+    /// `F32 [N]`: optional scales of `ivf.codes` (unit row r ~ `scales[r] * codes[r]`).
+    pub const IVF_SCALES: &str = "ivf.scales";
 }
 
 /// Node label of the paper: a transition `Event-0` or a static `Scene-1`.
@@ -236,11 +240,197 @@ fn pack_strings<'a>(it: impl Iterator<Item = &'a str>) -> (Vec<u8>, Vec<u64>) {
 pub fn checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> String {
     let mut v: Vec<(&str, &[u8])> = tensors.into_iter().collect();
     v.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
+    let mut h = Xxh3Stream::new();
+    for (_, bytes) in v {
+        h.update(bytes);
+    }
+    format!("xxh3_64:{:016x}", h.digest())
+}
+
+/// Streaming XXH3-64 (seed 0): `twox-hash`, which selects its AVX2 kernel at run time
+/// (`xxhash-rust` picks SSE2 at compile time unless built with `-C target-feature=+avx2`;
+/// both give the same digest, checked by a unit test).
+struct Xxh3Stream(twox_hash::XxHash3_64);
+
+impl Xxh3Stream {
+    fn new() -> Self {
+        Xxh3Stream(twox_hash::XxHash3_64::with_seed(0))
+    }
+    #[inline]
+    fn update(&mut self, b: &[u8]) {
+        std::hash::Hasher::write(&mut self.0, b);
+    }
+    fn digest(&self) -> u64 {
+        std::hash::Hasher::finish(&self.0)
+    }
+}
+
+/// XXH3-64 with `xxhash-rust` (compile-time SSE2), as [`checksum`] formats it: the
+/// cross-check of the run-time-dispatched hasher and the benchmark's baseline.
+pub fn checksum_xxhash_rust<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> String {
+    let mut v: Vec<(&str, &[u8])> = tensors.into_iter().collect();
+    v.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
     let mut h = xxhash_rust::xxh3::Xxh3::new();
     for (_, bytes) in v {
         h.update(bytes);
     }
     format!("xxh3_64:{:016x}", h.digest())
+}
+
+/// What one pass over a file's tensors found ([`scan_tensors`]).
+#[derive(Debug, Clone)]
+pub struct TensorScan {
+    /// The checksum, formatted as in the metadata (`xxh3_64:<hex>`).
+    pub checksum: String,
+    /// `1 / ||text_i||` per node (0 for a zero row); empty when `text.embedding` is absent.
+    pub text_inv_norm: Vec<f32>,
+    /// First non-finite text-embedding value: (row, column).
+    pub text_bad: Option<(usize, usize)>,
+    /// First non-finite video-feature value: (row, column).
+    pub video_bad: Option<(usize, usize)>,
+}
+
+/// Bytes hashed per step of the fused pass: small enough that a chunk is still in L2 when
+/// its rows are checked right after hashing, large enough that the loop overhead is nil.
+const SCAN_CHUNK: usize = 64 * 1024;
+
+/// The load-time pass over the tensors, fused so that every page is read once: tensors in
+/// ascending name order are hashed (xxh3-64) in chunks of 64 KiB, and each chunk of
+/// `text.embedding` / `video.feature` is checked while it is in cache (the f16 NaN/Inf test
+/// is a bitmask over u64 words; text rows also get their squared norms, whose finiteness is
+/// the NaN/Inf test for f16 rows). `tensors` are (name, bytes); `dtype`, `text_dim` and
+/// `video_dim` describe the two feature tensors (rows must already have the right length).
+pub fn scan_tensors<'a>(
+    tensors: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+    dtype: FeatureDtype,
+    text_dim: usize,
+    video_dim: usize,
+) -> TensorScan {
+    let mut v: Vec<(&str, &[u8])> = tensors.into_iter().collect();
+    v.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
+    let esize = match dtype {
+        FeatureDtype::F16 => 2,
+        FeatureDtype::F32 => 4,
+    };
+    let mut h = Xxh3Stream::new();
+    let mut out = TensorScan {
+        checksum: String::new(),
+        text_inv_norm: Vec::new(),
+        text_bad: None,
+        video_bad: None,
+    };
+    for (name, bytes) in v {
+        let dim = match name {
+            names::TEXT_EMB => text_dim,
+            names::VIDEO_FEAT => video_dim,
+            _ => 0,
+        };
+        let row_bytes = dim * esize;
+        if dim == 0 || !bytes.len().is_multiple_of(row_bytes) {
+            h.update(bytes);
+            continue;
+        }
+        let text = name == names::TEXT_EMB;
+        if text {
+            out.text_inv_norm = Vec::with_capacity(bytes.len() / row_bytes);
+        }
+        let rows_per_chunk = (SCAN_CHUNK / row_bytes).max(1);
+        for (ci, chunk) in bytes.chunks(rows_per_chunk * row_bytes).enumerate() {
+            h.update(chunk);
+            let row0 = ci * rows_per_chunk;
+            if text {
+                for (j, row) in chunk.chunks_exact(row_bytes).enumerate() {
+                    let (inv, bad) = inv_norm_row(row, dtype);
+                    if let Some(col) = bad
+                        && out.text_bad.is_none()
+                    {
+                        out.text_bad = Some((row0 + j, col));
+                    }
+                    out.text_inv_norm.push(inv);
+                }
+            } else if out.video_bad.is_none()
+                && let Some(i) = first_bad_value(chunk, dtype)
+            {
+                out.video_bad = Some((row0 + i / dim, i % dim));
+            }
+        }
+    }
+    out.checksum = format!("xxh3_64:{:016x}", h.digest());
+    out
+}
+
+/// Index of the first non-finite value of a little-endian f16/f32 byte slice.
+fn first_bad_value(b: &[u8], dtype: FeatureDtype) -> Option<usize> {
+    match dtype {
+        FeatureDtype::F16 => match bytemuck::try_cast_slice::<u8, u16>(b) {
+            Ok(bits) => (crate::kernels::any_non_finite_f16(bits))
+                .then(|| bits.iter().position(|&x| x & 0x7c00 == 0x7c00).unwrap_or(0)),
+            Err(_) => b
+                .chunks_exact(2)
+                .position(|c| u16::from_le_bytes([c[0], c[1]]) & 0x7c00 == 0x7c00),
+        },
+        FeatureDtype::F32 => b
+            .chunks_exact(4)
+            .position(|c| !f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite()),
+    }
+}
+
+/// `1 / ||row||` (0 for a zero row) and the column of the first non-finite value.
+fn inv_norm_row(row: &[u8], dtype: FeatureDtype) -> (f32, Option<usize>) {
+    let ss = match (dtype, bytemuck::try_cast_slice::<u8, u16>(row)) {
+        (FeatureDtype::F16, Ok(bits)) => {
+            crate::kernels::sumsq_f16(bytemuck::cast_slice::<u16, f16>(bits))
+        }
+        (FeatureDtype::F32, _) if bytemuck::try_cast_slice::<u8, f32>(row).is_ok() => {
+            let v: &[f32] = bytemuck::cast_slice(row);
+            crate::kernels::dot_f32(v, v)
+        }
+        _ => f32::NAN, // misaligned (rejected before the scan); take the slow path below
+    };
+    if ss.is_finite() {
+        return (if ss > 0.0 { 1.0 / ss.sqrt() } else { 0.0 }, None);
+    }
+    // slow path: locate a non-finite value, or (f32 rows only) recompute an overflowing
+    // sum of squares in f64
+    let vals: Vec<f32> = match dtype {
+        FeatureDtype::F16 => row
+            .chunks_exact(2)
+            .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32())
+            .collect(),
+        FeatureDtype::F32 => row
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect(),
+    };
+    if let Some(col) = vals.iter().position(|x| !x.is_finite()) {
+        return (0.0, Some(col));
+    }
+    let ss: f64 = vals.iter().map(|&x| f64::from(x) * f64::from(x)).sum();
+    (
+        if ss > 0.0 {
+            (1.0 / ss.sqrt()) as f32
+        } else {
+            0.0
+        },
+        None,
+    )
+}
+
+/// The (name, data bytes) of every tensor of a safetensors file, in header order.
+pub fn tensor_slices(bytes: &[u8]) -> Result<Vec<(String, &[u8])>> {
+    let (hn, md) = safetensors::SafeTensors::read_metadata(bytes)
+        .map_err(|e| KgError::Container(format!("{e:?}")))?;
+    let start = 8 + hn;
+    md.tensors()
+        .into_iter()
+        .map(|(k, info)| {
+            let (s, t) = info.data_offsets;
+            bytes
+                .get(start + s..start + t)
+                .map(|b| (k, b))
+                .ok_or_else(|| KgError::Container("tensor past the end of the file".into()))
+        })
+        .collect()
 }
 
 /// Validates the in-memory graph before writing (dimensions, ids, finite features).
@@ -421,6 +611,15 @@ pub fn serialize_kg(data: &KgData, opts: &WriteOptions) -> Result<Vec<u8>> {
             t_u32(&ivf.offsets, vec![ivf.offsets.len()]),
         );
         push(names::IVF_IDS, t_u32(&ivf.ids, vec![n]));
+        push(
+            names::IVF_CODES,
+            OwnedTensor {
+                dtype: Dtype::I8,
+                shape: vec![n, data.text_dim],
+                data: bytemuck::cast_slice::<i8, u8>(&ivf.codes).to_vec(),
+            },
+        );
+        push(names::IVF_SCALES, t_f32(&ivf.scales, vec![n]));
     }
     let sum = checksum(tensors.iter().map(|(k, t)| (k.as_str(), t.data.as_slice())));
     let mut meta: HashMap<String, String> = data
@@ -582,6 +781,8 @@ pub struct Kg {
     r_vfeat: Range,
     r_edges: Range,
     ivf: Option<(Range, Range, Range, usize)>,
+    /// Optional int8 codes and scales of the IVF index.
+    ivf_codes: Option<(Range, Range)>,
     /// CSR successors: succ_off[i]..succ_off[i+1] into succ (sorted ascending).
     succ_off: Vec<u32>,
     succ: Vec<u32>,
@@ -784,6 +985,7 @@ impl Kg {
             r_vfeat: get(names::VIDEO_FEAT, fdt, &[n, video_dim])?,
             r_edges: get(names::EDGES, Dtype::U32, &[e, 2])?,
             ivf: None,
+            ivf_codes: None,
             succ_off: Vec::new(),
             succ: Vec::new(),
             in_deg: Vec::new(),
@@ -809,21 +1011,40 @@ impl Kg {
                 get(names::IVF_IDS, Dtype::U32, &[n])?,
                 c,
             ));
+            match (
+                infos.contains_key(names::IVF_CODES),
+                infos.contains_key(names::IVF_SCALES),
+            ) {
+                (true, true) => {
+                    kg.ivf_codes = Some((
+                        get(names::IVF_CODES, Dtype::I8, &[n, text_dim])?,
+                        get(names::IVF_SCALES, Dtype::F32, &[n])?,
+                    ));
+                }
+                (false, false) => {}
+                (true, false) => return Err(KgError::MissingTensor(names::IVF_SCALES.into())),
+                (false, true) => return Err(KgError::MissingTensor(names::IVF_CODES.into())),
+            }
         }
-        // checksum over all tensors (also unknown extra ones)
-        let found = checksum(infos.iter().map(|(k, info)| {
-            let (s, t) = info.data_offsets;
-            (k.as_str(), &bytes[data_start + s..data_start + t])
-        }));
-        if found != expected_sum {
+        // one fused pass: checksum over all tensors (also unknown extra ones) + feature checks
+        let scan = scan_tensors(
+            infos.iter().map(|(k, info)| {
+                let (s, t) = info.data_offsets;
+                (k.as_str(), &bytes[data_start + s..data_start + t])
+            }),
+            dtype,
+            text_dim,
+            video_dim,
+        );
+        if scan.checksum != expected_sum {
             return Err(KgError::Checksum {
                 expected: expected_sum,
-                found,
+                found: scan.checksum,
             });
         }
         kg.meta = meta;
         kg.buf = buf;
-        kg.validate_values(nv, nr)?;
+        kg.validate_values(nv, nr, scan)?;
         Ok(kg)
     }
 
@@ -880,7 +1101,7 @@ impl Kg {
         Ok(())
     }
 
-    fn validate_values(&mut self, nv: usize, nr: usize) -> Result<()> {
+    fn validate_values(&mut self, nv: usize, nr: usize, scan: TensorScan) -> Result<()> {
         let n = self.n;
         for (i, &l) in self.raw(self.r_label).iter().enumerate() {
             if l > 1 {
@@ -981,32 +1202,25 @@ impl Kg {
         self.succ_off = out_deg;
         self.succ = succ;
         self.in_deg = in_deg;
-        // features: finite check; text inverse norms
-        let text = self.text_embeddings()?;
-        let mut inv = vec![0f32; n];
-        let mut row = vec![0f32; self.text_dim];
-        for (i, slot) in inv.iter_mut().enumerate() {
-            text.row_into(i, &mut row);
-            let ss = crate::kernels::dot_f32(&row, &row);
-            if !ss.is_finite() {
-                let col = row.iter().position(|x| !x.is_finite()).unwrap_or(0);
-                return Err(KgError::invalid(
-                    names::TEXT_EMB,
-                    i,
-                    format!("non-finite value at column {col}"),
-                ));
-            }
-            *slot = if ss > 0.0 { 1.0 / ss.sqrt() } else { 0.0 };
-        }
-        self.text_inv_norm = inv;
-        let video = self.video_features()?;
-        if let Some(bad) = crate::kernels::first_non_finite(video) {
+        // features: finite check and text inverse norms, found by the fused scan
+        if let Some((row, col)) = scan.text_bad {
             return Err(KgError::invalid(
-                names::VIDEO_FEAT,
-                bad / self.video_dim,
-                format!("non-finite value at column {}", bad % self.video_dim),
+                names::TEXT_EMB,
+                row,
+                format!("non-finite value at column {col}"),
             ));
         }
+        if let Some((row, col)) = scan.video_bad {
+            return Err(KgError::invalid(
+                names::VIDEO_FEAT,
+                row,
+                format!("non-finite value at column {col}"),
+            ));
+        }
+        if scan.text_inv_norm.len() != n {
+            return Err(KgError::invalid(names::TEXT_EMB, 0, "row count mismatch"));
+        }
+        self.text_inv_norm = scan.text_inv_norm;
         if let Some((rc, ro, ri, c)) = self.ivf {
             let cb = self.raw(rc);
             if let Some(i) = (0..c * self.text_dim).find(|&i| !le_f32(cb, i).is_finite()) {
@@ -1054,6 +1268,19 @@ impl Kg {
                 }
                 seen[x] = true;
             }
+            if let Some((_, rs)) = self.ivf_codes {
+                let sb = self.raw(rs);
+                if let Some(i) = (0..n).find(|&i| {
+                    let x = le_f32(sb, i);
+                    !x.is_finite() || x < 0.0
+                }) {
+                    return Err(KgError::invalid(
+                        names::IVF_SCALES,
+                        i,
+                        "scale must be finite and >= 0",
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -1089,6 +1316,10 @@ impl Kg {
     /// Size of the mapped file in bytes.
     pub fn file_len(&self) -> usize {
         self.buf.bytes().len()
+    }
+    /// The whole file as mapped (for tools and benchmarks that re-run a load pass).
+    pub fn file_bytes(&self) -> &[u8] {
+        self.buf.bytes()
     }
 
     fn feats(&self, r: Range, dim: usize, name: &str) -> Result<Features<'_>> {
@@ -1191,6 +1422,12 @@ impl Kg {
             ids: bytemuck::try_cast_slice(self.raw(ri)).ok()?,
             lists: c,
             dim: self.text_dim,
+            codes: self.ivf_codes.and_then(|(rc, rs)| {
+                Some((
+                    bytemuck::try_cast_slice(self.raw(rc)).ok()?,
+                    bytemuck::try_cast_slice(self.raw(rs)).ok()?,
+                ))
+            }),
         })
     }
     /// Counts, label mix, degree statistics and clip-length histogram.
@@ -1249,7 +1486,12 @@ fn map_file(file: &File) -> std::io::Result<memmap2::Mmap> {
     // rely on the file not being truncated or rewritten while mapped; `write_kg` never
     // rewrites in place (it writes a temp file and renames it over), so a KG being rebuilt
     // does not change an open map. All contents are validated before use.
-    unsafe { memmap2::MmapOptions::new().map(file) }
+    let m = unsafe { memmap2::MmapOptions::new().map(file) }?;
+    // Loading reads every page once, front to back (the fused checksum pass): ask for the
+    // whole file up front so a cold load streams it with large asynchronous reads instead
+    // of one 128 KiB readahead window per fault. Advisory only; errors are ignored.
+    let _ = m.advise(memmap2::Advice::WillNeed);
+    Ok(m)
 }
 
 /// Converts a safetensors tensor view to f32 values (F16, F32 or F64 accepted).

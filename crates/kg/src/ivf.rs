@@ -1,6 +1,13 @@
 //! Inverted-file (IVF) index over the text embeddings: spherical k-means lists, probed
 //! nearest-centroid first. Approximate; its recall@K against exact search is measured by
-//! the benchmark (`kg bench`) and the default probe count is chosen from it.
+//! the benchmark (`kg bench`) and the default probe count ([`DEFAULT_NPROBE`]) is chosen
+//! from it.
+//!
+//! Optionally the index carries int8 codes of every unit-normalised embedding, stored in
+//! list order (`ivf.codes`, `ivf.scales`): a probed list is then one contiguous int8 block,
+//! scanned with an exact integer dot product against the int8-quantised query; the best
+//! [`rerank_count`] candidates are re-scored exactly from the f16/f32 rows, so the returned
+//! scores are exact cosines and only the candidate set is approximate.
 
 use crate::kernels::dot_f32;
 use crate::rng::{Rng, normalize};
@@ -14,7 +21,36 @@ pub struct Ivf {
     pub offsets: Vec<u32>,
     /// Node ids grouped by list, ascending inside a list.
     pub ids: Vec<u32>,
+    /// `[N, dim]` int8 codes of the unit rows, in `ids` order (row r is node `ids[r]`).
+    pub codes: Vec<i8>,
+    /// `[N]` scales: the unit row r is approximately `scales[r] * codes[r]`.
+    pub scales: Vec<f32>,
     dim: usize,
+}
+
+/// Probe count used by [`crate::Search::default`]: the smallest setting whose recall@5
+/// against exact search was 1.000 on the full-scale benchmark, doubled for margin (see
+/// BENCHMARKS.md, ste-kg).
+pub const DEFAULT_NPROBE: usize = 32;
+
+/// Candidates re-scored exactly after the int8 scan, for a top-`k` query.
+pub fn rerank_count(k: usize) -> usize {
+    (8 * k).max(64)
+}
+
+/// Quantises a unit vector to int8 codes in `[-127, 127]` with one scale (max-abs / 127);
+/// returns the scale (0 for a zero vector).
+pub fn quantize(x: &[f32], out: &mut [i8]) -> f32 {
+    let m = x.iter().fold(0f32, |m, v| m.max(v.abs()));
+    if m.is_nan() || m <= 0.0 || !m.is_finite() {
+        out.iter_mut().for_each(|o| *o = 0);
+        return 0.0;
+    }
+    let s = m / 127.0;
+    for (o, v) in out.iter_mut().zip(x) {
+        *o = (v / s).round().clamp(-127.0, 127.0) as i8;
+    }
+    s
 }
 
 impl Ivf {
@@ -37,6 +73,8 @@ pub struct IvfView<'a> {
     pub lists: usize,
     /// Dimension.
     pub dim: usize,
+    /// Optional int8 codes `[N, dim]` and scales `[N]` in `ids` order.
+    pub codes: Option<(&'a [i8], &'a [f32])>,
 }
 
 impl IvfView<'_> {
@@ -62,6 +100,10 @@ impl IvfView<'_> {
     /// Node ids of list `c`.
     pub fn list(&self, c: usize) -> &[u32] {
         &self.ids[self.offsets[c] as usize..self.offsets[c + 1] as usize]
+    }
+    /// Row range of list `c` in `ids` (and in the codes).
+    pub fn list_rows(&self, c: usize) -> std::ops::Range<usize> {
+        self.offsets[c] as usize..self.offsets[c + 1] as usize
     }
 }
 
@@ -128,10 +170,20 @@ pub fn build_ivf(rows: &[f32], dim: usize, lists: usize, seed: u64) -> Ivf {
         ids.extend_from_slice(&m);
         offsets.push(ids.len() as u32);
     }
+    let mut codes = vec![0i8; n * dim];
+    let mut scales = Vec::with_capacity(n);
+    for (r, &id) in ids.iter().enumerate() {
+        scales.push(quantize(
+            &unit_row(id as usize),
+            &mut codes[r * dim..(r + 1) * dim],
+        ));
+    }
     Ivf {
         centroids,
         offsets,
         ids,
+        codes,
+        scales,
         dim,
     }
 }

@@ -30,8 +30,10 @@
 //! ```
 //!
 //! Design decision: exact search is the reference and is always available; the IVF index
-//! ([`ivf`]) is an optional tensor group in the same file, used only when asked for
-//! ([`Search::Ivf`]), with recall measured by the benchmark.
+//! ([`ivf`]) is an optional tensor group in the same file (centroids, lists, and int8 codes
+//! of the rows in list order). The default [`Search`] probes it with
+//! [`ivf::DEFAULT_NPROBE`] lists (recall@5 against exact measured by `kg bench`) and is
+//! exact search when the file has no index; [`Search::Exact`] forces the reference.
 //!
 //! Does not: encode text (that is `ste-infer`'s `TextEncoder`; this crate takes embedding
 //! vectors), run a vision encoder, describe clips (LLaVA / GPT-4 in the paper), write files
@@ -56,7 +58,7 @@ pub use format::{
     write_kg,
 };
 pub use retrieval::{
-    CoarseParams, FineResult, Hit, Mix, Search, Subgraph, augment, coarse, expand, fine,
+    CoarseParams, FineResult, Hit, Mix, Search, Subgraph, augment, coarse, expand, fine, fine_into,
     prepare_instruction, rank_subgraph, top_k,
 };
 

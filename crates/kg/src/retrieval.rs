@@ -29,12 +29,16 @@ pub fn hit_order(a: &Hit, b: &Hit) -> Ordering {
     b.score.total_cmp(&a.score).then(a.id.cmp(&b.id))
 }
 
-/// How the coarse stage searches.
+/// How the coarse stage searches. The default is the IVF index with
+/// [`crate::ivf::DEFAULT_NPROBE`] probes (recall@5 1.000 against exact on the full-scale
+/// benchmark), which is exact search when the file has no index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Search {
     /// Scan every node (the reference).
     Exact,
     /// Probe the `nprobe` nearest IVF lists (falls back to exact when the file has no index).
+    /// With int8 codes in the index, the probed lists are scanned in int8 and the best
+    /// [`crate::ivf::rerank_count`] candidates re-scored exactly.
     Ivf {
         /// Lists probed.
         nprobe: usize,
@@ -54,13 +58,21 @@ pub struct CoarseParams {
     pub search: Search,
 }
 
+impl Default for Search {
+    fn default() -> Self {
+        Search::Ivf {
+            nprobe: crate::ivf::DEFAULT_NPROBE,
+        }
+    }
+}
+
 impl Default for CoarseParams {
     fn default() -> Self {
         CoarseParams {
             k: 5,
             max_depth: 8,
             max_nodes: 64,
-            search: Search::Exact,
+            search: Search::default(),
         }
     }
 }
@@ -83,20 +95,7 @@ impl TopK {
     /// Offers a hit.
     #[inline]
     pub fn push(&mut self, h: Hit) {
-        if self.k == 0 {
-            return;
-        }
-        if self.v.len() == self.k {
-            let worst = self.v[self.k - 1];
-            if hit_order(&h, &worst) != Ordering::Less {
-                return;
-            }
-            self.v.pop();
-        }
-        let pos = self
-            .v
-            .partition_point(|x| hit_order(x, &h) == Ordering::Less);
-        self.v.insert(pos, h);
+        push_top(&mut self.v, self.k, h);
     }
     /// The selection, best first.
     pub fn into_vec(self) -> Vec<Hit> {
@@ -132,10 +131,38 @@ pub fn top_k(kg: &Kg, query: &[f32], k: usize, search: Search) -> Result<Vec<Hit
     let mut top = TopK::new(k);
     match (search, kg.ivf()) {
         (Search::Ivf { nprobe }, Some(ivf)) => {
-            for c in ivf.probe(&q, nprobe) {
-                for &id in ivf.list(c) {
-                    let s = text.dot_row(id as usize, &q) * inv[id as usize];
-                    top.push(Hit { id, score: s });
+            let lists = ivf.probe(&q, nprobe);
+            if let Some((codes, scales)) = ivf.codes {
+                // int8 scan of the probed lists (contiguous blocks), then exact re-scoring
+                let d = ivf.dim;
+                let mut qc = vec![0i8; d];
+                crate::ivf::quantize(&q, &mut qc);
+                let mut cand = TopK::new(crate::ivf::rerank_count(k));
+                for c in lists {
+                    let rows = ivf.list_rows(c);
+                    let block = &codes[rows.start * d..rows.end * d];
+                    for ((row, &id), &sc) in block
+                        .chunks_exact(d)
+                        .zip(&ivf.ids[rows.clone()])
+                        .zip(&scales[rows])
+                    {
+                        let s = crate::kernels::dot_i8(row, &qc) as f32 * sc;
+                        cand.push(Hit { id, score: s });
+                    }
+                }
+                for h in cand.into_vec() {
+                    let i = h.id as usize;
+                    top.push(Hit {
+                        id: h.id,
+                        score: text.dot_row(i, &q) * inv[i],
+                    });
+                }
+            } else {
+                for c in lists {
+                    for &id in ivf.list(c) {
+                        let s = text.dot_row(id as usize, &q) * inv[id as usize];
+                        top.push(Hit { id, score: s });
+                    }
                 }
             }
         }
@@ -190,7 +217,18 @@ pub fn expand(kg: &Kg, seeds: &[u32], max_depth: usize, max_nodes: usize) -> Vec
     out
 }
 
+/// Video features of a subgraph: its rows copied contiguously, in the file's precision.
+#[derive(Debug, Clone)]
+enum SubRows {
+    F16(Vec<half::f16>),
+    F32(Vec<f32>),
+}
+
 /// The coarse subgraph of an instruction.
+///
+/// Built once per instruction; it holds everything a fine step reads: the subgraph's video
+/// features copied into one contiguous row-major matrix (f16 or f32, as stored in the file)
+/// with their inverse norms, so that a step is one small dense matrix-vector product.
 #[derive(Debug, Clone)]
 pub struct Subgraph {
     /// Top-K seeds, best first.
@@ -198,34 +236,86 @@ pub struct Subgraph {
     /// Subgraph nodes in BFS visit order (seeds first).
     pub nodes: Vec<u32>,
     video_dim: usize,
-    /// `nodes.len() * video_dim` unit-normalised f32 video features (zero rows stay zero).
-    video: Vec<f32>,
-    member: std::collections::HashSet<u32>,
+    /// `nodes.len() * video_dim` values, row j = video feature of `nodes[j]`.
+    video: SubRows,
+    /// `1 / ||row j||` (0 for a zero row).
+    inv: Vec<f32>,
+    /// `nodes`, sorted (membership by binary search).
+    sorted: Vec<u32>,
 }
 
 impl Subgraph {
-    /// Builds a subgraph over given nodes (copies and normalises their video features).
+    /// Builds a subgraph over given nodes (copies their video features and computes norms).
     pub fn new(kg: &Kg, seeds: Vec<Hit>, nodes: Vec<u32>) -> Result<Subgraph> {
         let vf = kg.video_features()?;
         let d = kg.video_dim();
-        let mut video = vec![0f32; nodes.len() * d];
-        for (j, &id) in nodes.iter().enumerate() {
-            let row = &mut video[j * d..(j + 1) * d];
-            vf.row_into(id as usize, row);
-            crate::rng::normalize(row);
+        if let Some(&bad) = nodes.iter().find(|&&id| id as usize >= kg.num_nodes()) {
+            return Err(KgError::Query(format!(
+                "subgraph node {bad} >= num_nodes {}",
+                kg.num_nodes()
+            )));
         }
-        let member = nodes.iter().copied().collect();
+        let mut inv = Vec::with_capacity(nodes.len());
+        let video = match vf {
+            crate::format::Features::F16(v, _) => {
+                let mut m = Vec::with_capacity(nodes.len() * d);
+                for &id in &nodes {
+                    let row = &v[id as usize * d..(id as usize + 1) * d];
+                    m.extend_from_slice(row);
+                    inv.push(inv_norm_of(crate::kernels::sumsq_f16(row), || 0.0));
+                }
+                SubRows::F16(m)
+            }
+            crate::format::Features::F32(v, _) => {
+                let mut m = Vec::with_capacity(nodes.len() * d);
+                for &id in &nodes {
+                    let row = &v[id as usize * d..(id as usize + 1) * d];
+                    m.extend_from_slice(row);
+                    inv.push(inv_norm_of(dot_f32(row, row), || {
+                        row.iter().map(|&x| f64::from(x) * f64::from(x)).sum()
+                    }));
+                }
+                SubRows::F32(m)
+            }
+        };
+        let mut sorted = nodes.clone();
+        sorted.sort_unstable();
         Ok(Subgraph {
             seeds,
             nodes,
             video_dim: d,
             video,
-            member,
+            inv,
+            sorted,
         })
     }
     /// True when `id` is in the subgraph.
     pub fn contains(&self, id: u32) -> bool {
-        self.member.contains(&id)
+        self.sorted.binary_search(&id).is_ok()
+    }
+    /// Cosine numerator of row `j` with `q` (unnormalised).
+    #[inline]
+    fn dot_row(&self, j: usize, q: &[f32]) -> f32 {
+        let d = self.video_dim;
+        match &self.video {
+            SubRows::F16(m) => crate::kernels::dot_f16_f32(&m[j * d..(j + 1) * d], q),
+            SubRows::F32(m) => dot_f32(&m[j * d..(j + 1) * d], q),
+        }
+    }
+}
+
+/// `1 / sqrt(ss)`, 0 for a zero row (values are finite, checked at load; an f32 row whose
+/// sum of squares overflows is recomputed in f64).
+fn inv_norm_of(ss: f32, row: impl Fn() -> f64) -> f32 {
+    if ss.is_finite() {
+        if ss > 0.0 { 1.0 / ss.sqrt() } else { 0.0 }
+    } else {
+        let s = row();
+        if s > 0.0 {
+            (1.0 / s.sqrt()) as f32
+        } else {
+            0.0
+        }
     }
 }
 
@@ -273,39 +363,111 @@ pub struct FineResult {
 
 /// Stage 2: one step of fine retrieval over the coarse subgraph.
 pub fn fine(kg: &Kg, sub: &Subgraph, view: &[f32], n: usize) -> Result<FineResult> {
-    let q = normalized_query(view, sub.video_dim, "view feature")?;
+    let mut out = FineResult {
+        hits: Vec::with_capacity(n),
+        next: Vec::new(),
+        tail: None,
+    };
+    fine_into(kg, sub, view, n, &mut out)?;
+    Ok(out)
+}
+
+/// [`fine`] into a reused result: no allocation once `out`'s vectors have grown to size.
+/// A step is one dense product of the subgraph's contiguous video matrix with the view
+/// (scores = `row . view / (|row| |view|)`, without normalising a copy of the view), an
+/// in-place top-`n`, and CSR successor lookups.
+pub fn fine_into(
+    kg: &Kg,
+    sub: &Subgraph,
+    view: &[f32],
+    n: usize,
+    out: &mut FineResult,
+) -> Result<()> {
     let d = sub.video_dim;
-    let mut top = TopK::new(n);
-    for (j, &id) in sub.nodes.iter().enumerate() {
-        top.push(Hit {
-            id,
-            score: dot_f32(&sub.video[j * d..(j + 1) * d], &q),
-        });
+    if view.len() != d {
+        return Err(KgError::Query(format!(
+            "view feature has {} dims, the KG has {d}",
+            view.len()
+        )));
     }
-    let hits = top.into_vec();
-    let mut next: Vec<u32> = Vec::new();
-    for h in &hits {
+    let qq = dot_f32(view, view);
+    if !qq.is_finite() || qq <= 0.0 {
+        // names a non-finite value or a zero norm
+        normalized_query(view, d, "view feature")?;
+        return Err(KgError::Query("view feature norm overflows f32".into()));
+    }
+    let iq = 1.0 / qq.sqrt();
+    out.hits.clear();
+    out.next.clear();
+    out.tail = None;
+    for (j, &id) in sub.nodes.iter().enumerate() {
+        let score = sub.dot_row(j, view) * sub.inv[j] * iq;
+        push_top(&mut out.hits, n, Hit { id, score });
+    }
+    let hits = &out.hits;
+    let next = &mut out.next;
+    for h in hits {
         for &s in kg.successors(h.id) {
             if !next.contains(&s) && !hits.iter().any(|x| x.id == s) {
                 next.push(s);
             }
         }
     }
-    let tail = hits.first().map(|first| {
-        let in_set = |x: u32| hits.iter().any(|h| h.id == x) || next.contains(&x);
+    out.tail = hits.first().map(|first| {
+        // the walk visits each node of hits ++ next at most once (bitmask of positions)
+        let total = hits.len() + next.len();
+        let pos = |x: u32| {
+            hits.iter()
+                .position(|h| h.id == x)
+                .or_else(|| next.iter().position(|&y| y == x).map(|p| p + hits.len()))
+        };
+        let mut small = 1u128; // position 0 = the first hit
+        let mut big = if total > 128 {
+            vec![false; total]
+        } else {
+            Vec::new()
+        };
+        if let Some(b) = big.first_mut() {
+            *b = true;
+        }
         let mut cur = first.id;
-        let mut visited = vec![cur];
-        while let Some(&s) = kg
-            .successors(cur)
-            .iter()
-            .find(|&&s| in_set(s) && !visited.contains(&s))
-        {
-            visited.push(s);
+        loop {
+            let step = kg.successors(cur).iter().find_map(|&s| {
+                let p = pos(s)?;
+                let seen = if big.is_empty() {
+                    small & (1u128 << p) != 0
+                } else {
+                    big[p]
+                };
+                (!seen).then_some((s, p))
+            });
+            let Some((s, p)) = step else { break };
+            if big.is_empty() {
+                small |= 1u128 << p;
+            } else {
+                big[p] = true;
+            }
             cur = s;
         }
         cur
     });
-    Ok(FineResult { hits, next, tail })
+    Ok(())
+}
+
+/// Inserts `h` into `v` (sorted by [`hit_order`], at most `k` long).
+#[inline]
+fn push_top(v: &mut Vec<Hit>, k: usize, h: Hit) {
+    if k == 0 {
+        return;
+    }
+    if v.len() == k {
+        if hit_order(&h, &v[k - 1]) != Ordering::Less {
+            return;
+        }
+        v.pop();
+    }
+    let pos = v.partition_point(|x| hit_order(x, &h) == Ordering::Less);
+    v.insert(pos, h);
 }
 
 /// Event/scene mix of the augmented instruction (paper's best: 2 events + 1 scene).

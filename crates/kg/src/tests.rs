@@ -539,3 +539,218 @@ mod props {
         }
     }
 }
+
+#[test]
+fn checksum_hashers_agree_across_chunkings() {
+    let mut r = crate::rng::Rng::new(8);
+    let data: Vec<u8> = (0..300_000).map(|_| r.below(256) as u8).collect();
+    for cut in [0usize, 1, 17, 240, 241, 1024, 65_536, 100_003, 299_999] {
+        let (a, b) = data.split_at(cut);
+        let t = [("a", a), ("b", b)];
+        assert_eq!(
+            crate::format::checksum(t),
+            crate::format::checksum_xxhash_rust(t),
+            "cut {cut}"
+        );
+    }
+    for len in [0usize, 1, 16, 128, 129, 240, 241, 1000, 5000] {
+        let t = [("x", &data[..len])];
+        assert_eq!(
+            crate::format::checksum(t),
+            crate::format::checksum_xxhash_rust(t),
+            "len {len}"
+        );
+    }
+}
+
+#[test]
+fn ivf_int8_codes_are_the_quantised_unit_rows_and_are_validated() {
+    let d = small(1500, 30);
+    let b = serialize_kg(
+        &d,
+        &WriteOptions {
+            ivf_lists: Some(12),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let kg = Kg::from_bytes(&b).unwrap();
+    let ivf = kg.ivf().unwrap();
+    let (codes, scales) = ivf.codes.expect("writer stores int8 codes");
+    let text = kg.text_embeddings().unwrap();
+    let dim = kg.text_dim();
+    for (r, &id) in ivf.ids.iter().enumerate() {
+        let mut u = text.row(id as usize);
+        rng::normalize(&mut u);
+        let s = scales[r];
+        assert!(s > 0.0);
+        for (c, x) in codes[r * dim..(r + 1) * dim].iter().zip(&u) {
+            assert!((*c as f32 * s - x).abs() <= 0.5 * s + 1e-6, "row {r}");
+            assert!(*c >= -127);
+        }
+    }
+    // the int8 scan + exact re-rank returns exact scores; with every list probed it finds
+    // the exact top-k here, and the same as the f16-row scan of a file without codes
+    let plain = rewrite(&b, |t, _| {
+        t.remove(names::IVF_CODES);
+        t.remove(names::IVF_SCALES);
+    });
+    let kg2 = Kg::from_bytes(&plain).unwrap();
+    assert!(kg2.ivf().unwrap().codes.is_none());
+    let mut r = rng::Rng::new(4);
+    let (mut hit, mut hit_rows) = (0, 0);
+    for _ in 0..30 {
+        let q = r.unit(dim);
+        let e = top_k(&kg, &q, 5, Search::Exact).unwrap();
+        assert_eq!(top_k(&kg, &q, 5, Search::Ivf { nprobe: 12 }).unwrap(), e);
+        assert_eq!(top_k(&kg2, &q, 5, Search::Ivf { nprobe: 12 }).unwrap(), e);
+        let ids: Vec<u32> = e.iter().map(|h| h.id).collect();
+        for h in top_k(&kg, &q, 5, Search::Ivf { nprobe: 4 }).unwrap() {
+            hit += ids.contains(&h.id) as usize;
+            let qn = retrieval::normalized_query(&q, dim, "q").unwrap();
+            let exact = text.dot_row(h.id as usize, &qn) * kg.text_inv_norms()[h.id as usize];
+            assert_eq!(h.score, exact, "re-ranked scores are exact");
+        }
+        for h in top_k(&kg2, &q, 5, Search::Ivf { nprobe: 4 }).unwrap() {
+            hit_rows += ids.contains(&h.id) as usize;
+        }
+    }
+    assert!(
+        hit + 3 >= hit_rows,
+        "int8 pass lost recall: {hit} vs {hit_rows}"
+    );
+    // validation
+    let neg = rewrite(&b, |t, _| {
+        let s = t.get_mut(names::IVF_SCALES).unwrap();
+        s.2[8..12].copy_from_slice(&(-1.0f32).to_le_bytes());
+    });
+    let e = err_of(&neg);
+    assert!(e.contains("ivf.scales") && e.contains("row 2"), "{e}");
+    let nan = rewrite(&b, |t, _| {
+        let s = t.get_mut(names::IVF_SCALES).unwrap();
+        s.2[0..4].copy_from_slice(&f32::NAN.to_le_bytes());
+    });
+    assert!(err_of(&nan).contains("ivf.scales"));
+    let half = rewrite(&b, |t, _| {
+        t.remove(names::IVF_SCALES);
+    });
+    assert!(
+        err_of(&half).contains("`ivf.scales` is missing"),
+        "{}",
+        err_of(&half)
+    );
+    let shape = rewrite(&b, |t, _| {
+        let c = t.get_mut(names::IVF_CODES).unwrap();
+        c.1 = vec![1500 * 16];
+    });
+    assert!(err_of(&shape).contains("ivf.codes"), "{}", err_of(&shape));
+}
+
+#[test]
+fn default_search_is_ivf_and_exact_without_an_index() {
+    assert_eq!(
+        Search::default(),
+        Search::Ivf {
+            nprobe: ivf::DEFAULT_NPROBE
+        }
+    );
+    assert_eq!(CoarseParams::default().search, Search::default());
+    let d = small(600, 12);
+    let kg = Kg::from_bytes(&serialize_kg(&d, &WriteOptions::default()).unwrap()).unwrap();
+    assert!(kg.ivf().is_none());
+    let mut r = rng::Rng::new(2);
+    for _ in 0..10 {
+        let q = r.unit(16);
+        let a = coarse(&kg, &q, &CoarseParams::default()).unwrap();
+        let b = coarse(
+            &kg,
+            &q,
+            &CoarseParams {
+                search: Search::Exact,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(a.seeds, b.seeds);
+        assert_eq!(a.nodes, b.nodes);
+    }
+}
+
+/// f64 brute force of one fine step (the definition in `FineResult`'s docs).
+fn fine_brute(kg: &Kg, nodes: &[u32], view: &[f32], n: usize) -> (Vec<u32>, Vec<f64>) {
+    let vf = kg.video_features().unwrap();
+    let qn: f64 = view.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+    let mut s: Vec<(f64, u32)> = nodes
+        .iter()
+        .map(|&id| {
+            let r = vf.row(id as usize);
+            let rn: f64 = r.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+            let dot: f64 = r.iter().zip(view).map(|(a, b)| *a as f64 * *b as f64).sum();
+            (if rn > 0.0 { dot / rn / qn } else { 0.0 }, id)
+        })
+        .collect();
+    s.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    s.truncate(n);
+    (
+        s.iter().map(|x| x.1).collect(),
+        s.iter().map(|x| x.0).collect(),
+    )
+}
+
+#[test]
+fn fine_into_reuses_its_buffers_and_matches_brute_force() {
+    for dtype in [FeatureDtype::F16, FeatureDtype::F32] {
+        let d = small(400, 8);
+        let kg = Kg::from_bytes(
+            &serialize_kg(
+                &d,
+                &WriteOptions {
+                    dtype,
+                    ..Default::default()
+                },
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        let mut r = rng::Rng::new(7);
+        let nodes: Vec<u32> = (0..40).map(|_| r.below(400) as u32).collect();
+        let mut nodes_dedup = nodes.clone();
+        nodes_dedup.sort_unstable();
+        nodes_dedup.dedup();
+        let sub = Subgraph::new(&kg, vec![], nodes_dedup.clone()).unwrap();
+        assert!(sub.contains(nodes_dedup[3]) && !sub.contains(10_000));
+        let mut out = FineResult {
+            hits: Vec::new(),
+            next: Vec::new(),
+            tail: None,
+        };
+        for step in 0..50 {
+            let mut v = kg
+                .video_features()
+                .unwrap()
+                .row(nodes_dedup[step % nodes_dedup.len()] as usize);
+            v.iter_mut().for_each(|x| *x += 0.05 * r.normal());
+            fine_into(&kg, &sub, &v, 3, &mut out).unwrap();
+            assert_eq!(out, fine(&kg, &sub, &v, 3).unwrap());
+            let (ids, scores) = fine_brute(&kg, &nodes_dedup, &v, 3);
+            assert_eq!(out.hits.iter().map(|h| h.id).collect::<Vec<_>>(), ids);
+            for (h, s) in out.hits.iter().zip(scores) {
+                assert!((h.score as f64 - s).abs() < 1e-5, "{} vs {s}", h.score);
+            }
+        }
+        // bad views: named errors, buffers left usable
+        assert!(fine_into(&kg, &sub, &[1.0; 3], 3, &mut out).is_err());
+        let mut bad = vec![0.5f32; kg.video_dim()];
+        bad[4] = f32::NAN;
+        let e = fine_into(&kg, &sub, &bad, 3, &mut out)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("column 4"), "{e}");
+        let e = fine_into(&kg, &sub, &vec![0.0; kg.video_dim()], 3, &mut out)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("zero norm"), "{e}");
+        // out-of-range subgraph node
+        assert!(Subgraph::new(&kg, vec![], vec![400]).is_err());
+    }
+}

@@ -156,9 +156,13 @@ struct QueryArgs {
     /// Scenes in the augmented instruction.
     #[arg(long, default_value_t = 1)]
     scenes: usize,
-    /// Use the IVF index with this many probes (default: exact search).
-    #[arg(long)]
+    /// IVF lists to probe (default: the library default, ste_kg::ivf::DEFAULT_NPROBE;
+    /// exact search when the KG has no index).
+    #[arg(long, conflicts_with = "exact")]
     nprobe: Option<usize>,
+    /// Exact search (scan every node) even when the KG has an IVF index.
+    #[arg(long)]
+    exact: bool,
     /// Text encoder model directory.
     #[arg(long)]
     encoder_dir: Option<PathBuf>,
@@ -476,9 +480,11 @@ fn query(a: &QueryArgs) -> Result<()> {
         k: a.k,
         max_depth: a.depth,
         max_nodes: a.max_nodes,
-        search: a
-            .nprobe
-            .map_or(Search::Exact, |nprobe| Search::Ivf { nprobe }),
+        search: match (a.exact, a.nprobe) {
+            (true, _) => Search::Exact,
+            (false, Some(nprobe)) => Search::Ivf { nprobe },
+            (false, None) => Search::default(),
+        },
     };
     let sub = ste_kg::coarse(&kg, &q, &p)?;
     let ranked = ste_kg::rank_subgraph(&kg, &sub, &q)?;
