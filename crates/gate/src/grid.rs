@@ -45,6 +45,8 @@ const FAN_EPS: f64 = 1e-6;
 const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2 + FAN_EPS;
 /// Distances (cells) from the laser before which every beam is walked; one level is picked per beam.
 const FAN_LEVELS: [f64; 3] = [1.0, 3.0, 8.0];
+/// The fan polygon has a vertex every this many beams (fewer scanline edges).
+const FAN_STRIDE: usize = 4;
 /// Beams are re-anchored on an exact `sin_cos` this often (between, the direction is rotated).
 const RESYNC: usize = 32;
 
@@ -275,18 +277,19 @@ impl LocalGrid {
                 && start.x + near < nf
                 && start.y + near < nf;
             let start_fixed = to_fixed(start);
+
             let inside = |v: Vec2| v.x >= 0.0 && v.y >= 0.0 && v.x < nf && v.y < nf;
-            for k in 0..sc.dirs.len() {
-                let reach = sc.reach[k];
+            let no_skip = [0.0; FAN_LEVELS.len()];
+            for (k, (&reach, &(c, s))) in sc.reach.iter().zip(&sc.dirs).enumerate() {
                 if reach < 0.0 {
                     continue;
                 }
-                let (c, s) = sc.dirs[k];
                 let at = |t: f64| Vec2::new(start.x + t * c, start.y + t * s);
                 // Walk [0, reach] except the parts (a_ℓ, b_ℓ) the fan covers (each worth > 1 cell).
                 let mut done = 0.0f64;
                 if fan {
-                    for (&a, &b) in FAN_LEVELS.iter().zip(&sc.skip[k]) {
+                    let skip = sc.skip.get(k).unwrap_or(&no_skip);
+                    for (&a, &b) in FAN_LEVELS.iter().zip(skip) {
                         if fmin(b, reach) - fmax(a, done) <= 1.0 {
                             continue;
                         }
@@ -560,10 +563,12 @@ fn dda_fixed(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (
 ///
 /// Beam k at level a: a cell crossed at distance t ≥ a has its centre within `HALF_DIAG` of the
 /// crossing point, so at angle at most α = asin(HALF_DIAG / a) from beam k and at distance at most
-/// t + `HALF_DIAG`. With W = ⌊α / inc⌋ + 1 the centre lies in a wedge j ∈ [k − W, k + W − 1], whose
-/// fan triangle (laser, vertex j, vertex j + 1) contains every point of the wedge nearer than
-/// min(ρ_j, ρ_{j+1}) · cos(inc / 2), and ρ_j = min(tri[j − 1], tri[j]) ≥ M = min tri[k − W − 1 ..= k + W].
-/// So every cell crossed before b = M · cos(inc / 2) − `HALF_DIAG` is in the fan.
+/// t + `HALF_DIAG`. With W = ⌊α / inc⌋ + 1 the centre lies in a wedge i ∈ [k − W, k + W − 1], in
+/// block β = ⌊i / G⌋ (G = `FAN_STRIDE`), whose polygon triangle (laser, V_β, V_β+1) contains every
+/// point of the block's wedge nearer than min(ρ_β, ρ_β+1) · cos(G · inc / 2) (see [`fill_fan`]);
+/// ρ_β and ρ_β+1 are minima of `tri` over blocks β − 1 ..= β + 1, all inside
+/// [k − W − 2G, k + W + 2G − 1], whose minimum is M. So every cell crossed before
+/// b = M · cos(G · inc / 2) − `HALF_DIAG` is in the fan.
 fn plan_fan(sc: &mut Scratch, inc: f64) -> bool {
     let nb = sc.reach.len();
     if nb < 3 || !(inc > 0.0 && inc < 0.1) || (nb - 1) as f64 * inc >= std::f64::consts::TAU - 1e-9
@@ -584,19 +589,25 @@ fn plan_fan(sc: &mut Scratch, inc: f64) -> bool {
     }));
     sc.skip.clear();
     sc.skip.resize(nb, [0.0; FAN_LEVELS.len()]);
-    let cos_half = half.cos();
+    let g = FAN_STRIDE;
+    let cos_block = (g as f64 * half).cos();
     for (l, a) in FAN_LEVELS.into_iter().enumerate() {
         let alpha = (HALF_DIAG / a).asin();
         let w = (alpha / inc).floor() as usize + 1;
-        let len = 2 * w + 2;
+        let len = 2 * w + 4 * g;
         if len > nt {
             continue;
         }
         sliding_min(&sc.tri, len, &mut sc.pre, &mut sc.suf);
-        for k in (w + 1)..=(nt - 1 - w) {
-            let lo = k - w - 1;
-            let m = fmin(sc.suf[lo], sc.pre[lo + len - 1]);
-            sc.skip[k][l] = m * cos_half - HALF_DIAG - FAN_EPS;
+        // Beam k = lo + w + 2g takes the window tri[lo .. lo + len].
+        let first = w + 2 * g;
+        let count = nt + 1 - len;
+        for ((skip, &suf), &pre) in sc.skip[first..first + count]
+            .iter_mut()
+            .zip(&sc.suf[..count])
+            .zip(&sc.pre[len - 1..len - 1 + count])
+        {
+            skip[l] = fmin(suf, pre) * cos_block - HALF_DIAG - FAN_EPS;
         }
     }
     true
@@ -621,9 +632,9 @@ fn sliding_min(v: &[f64], len: usize, pre: &mut Vec<f64>, suf: &mut Vec<f64>) {
     }
 }
 
-/// Frees the cells whose centres lie inside the star polygon laser → vertex 0 → vertex 1 → … → laser
-/// (vertex j on beam j at min(tri[j − 1], tri[j])), by even–odd scanline on cell centres, clipped to
-/// the window.
+/// Frees the cells whose centres lie inside the star polygon laser → V_0 → V_1 → … → laser (one
+/// vertex every `FAN_STRIDE` beams, below), by even–odd scanline on cell centres, clipped to the
+/// window. Every such cell is crossed by a beam (see the module docs).
 fn fill_fan(cells: &mut [u8], n: i64, l: Vec2, sc: &mut Scratch) {
     let nu = n as usize;
     if sc.toggles.len() != nu * nu {
@@ -657,14 +668,18 @@ fn fill_fan(cells: &mut [u8], n: i64, l: Vec2, sc: &mut Scratch) {
         y_lo = y_lo.min(r0);
         y_hi = y_hi.max(r1 - 1);
     };
-    // Vertex j on beam j at ρ_j = min(tri[j − 1], tri[j]) (0 beyond the ends): the triangle
-    // (laser, vertex j, vertex j + 1) lies inside fan triangle j.
+    // Vertex V_β on beam β·G at ρ_β = min(B_β−1, B_β), B_β the minimum of `tri` over block β
+    // (triangles β·G .. (β+1)·G; B = 0 beyond the ends). The triangle (laser, V_β, V_β+1) lies in
+    // the union of fan triangles of block β at radius B_β, which is convex (its vertices are the
+    // laser and points on one circle arc under π), so inside the fan.
+    let g = FAN_STRIDE;
     let mut prev = l;
     let mut left = 0.0f64;
-    for (j, &(c, s)) in sc.dirs.iter().enumerate() {
-        let right = sc.tri.get(j).copied().unwrap_or(0.0);
+    for (beta, block) in sc.tri.chunks(g).enumerate() {
+        let right = block.iter().copied().fold(f64::INFINITY, fmin);
         let rho = fmin(left, right);
         left = right;
+        let (c, s) = sc.dirs[beta * g];
         let v = Vec2::new(l.x + rho * c, l.y + rho * s);
         edge(prev, v);
         prev = v;
@@ -676,14 +691,16 @@ fn fill_fan(cells: &mut [u8], n: i64, l: Vec2, sc: &mut Scratch) {
             continue;
         }
         let row = r as usize * nu;
+        let (lo, hi) = (lo as usize, hi as usize);
         let mut inside = 0u8;
-        for x in lo as usize..nu {
-            let t = &mut sc.toggles[row + x];
+        let cells_row = &mut cells[row + lo..row + nu];
+        let toggles_row = &mut sc.toggles[row + lo..row + nu];
+        for (x, (cell, t)) in cells_row.iter_mut().zip(toggles_row.iter_mut()).enumerate() {
             inside ^= *t;
             *t = 0;
             if inside != 0 {
-                cells[row + x] = FREE;
-            } else if x as i64 >= hi {
+                *cell = FREE;
+            } else if lo + x >= hi {
                 break;
             }
         }
@@ -941,6 +958,25 @@ mod tests {
             .count();
         assert!(skipped > n / 2, "only {skipped} of {n} beams use the fan");
         check_against_dense_sampling(&mut g, &s, &Pose2::IDENTITY);
+    }
+
+    #[test]
+    fn fan_never_clears_between_a_short_beam_and_far_neighbours() {
+        // Beams alternate 0.3 m and 5.9 m, 0.8° apart: the far beams are ~1.6 cells apart at 3 m,
+        // so cells on the short beams' lines beyond 0.3 m are crossed by no beam and must stay.
+        let n = 450;
+        let mut s = wavy_scan(n, -3.1, 0.9 * std::f32::consts::TAU, 10.0, 3, 0.01);
+        s.ranges = (0..n).map(|i| if i % 2 == 0 { 0.3 } else { 5.9 }).collect();
+        let mut g = LocalGrid::new(GridConfig {
+            size: 12.0,
+            ..cfg()
+        });
+        check_against_dense_sampling(&mut g, &s, &Pose2::new(0.013, -0.021, 0.2));
+        // Long beams 1.6° apart: beyond ~1.8 m the chord exceeds a cell and the fan must stop there.
+        let n = 200;
+        let mut s = wavy_scan(n, -3.1, 0.9 * std::f32::consts::TAU, 10.0, 4, 0.01);
+        s.ranges = vec![5.9; n];
+        check_against_dense_sampling(&mut g, &s, &Pose2::new(-0.004, 0.017, -0.3));
     }
 
     proptest::proptest! {
