@@ -776,8 +776,9 @@ impl Bag {
     /// The zero-copy path: MCAP files with a usable summary are walked chunk by chunk; an
     /// uncompressed chunk's payloads are slices of the memory-mapped file, a compressed chunk
     /// is decompressed once into a buffer reused for the next chunks; no allocation per
-    /// message. Chunk CRCs are checked when the chunk header has one. Bags this path cannot
-    /// serve in order without copying (sqlite3, MCAP without summary, split bags whose files
+    /// message. Chunk CRCs are checked when the chunk header has one. sqlite3 files are
+    /// queried on the calling thread, each `data` blob borrowed from sqlite's row. Bags this
+    /// path cannot serve in order without copying (MCAP without summary, split bags whose files
     /// overlap in time, per-message compression) go through [`Bag::messages`] and hand out
     /// views of its owned messages.
     ///
@@ -797,28 +798,31 @@ impl Bag {
         F: FnMut(RawMessage<'_>) -> ControlFlow<()>,
     {
         let wanted = self.wanted(filter)?;
-        // (file index, channels, start, end) of every file holding selected topics
-        let mut plan: Vec<(usize, Vec<u16>, u64, u64)> = Vec::new();
+        // (file index, ids, start, end) of every file holding selected topics
+        let mut plan: Vec<(usize, Vec<i64>, u64, u64)> = Vec::new();
         let mut fast = !self.message_zstd;
         for (fi, fm) in self.files.iter().enumerate() {
-            let chans: Vec<u16> = fm
+            let ids: Vec<i64> = fm
                 .topic_of
                 .iter()
                 .filter(|(_, t)| wanted.contains(t))
-                .filter_map(|(id, _)| u16::try_from(*id).ok())
+                .map(|(id, _)| *id)
                 .collect();
-            let Storage::Mcap(m) = &fm.storage else {
-                fast = false;
-                break;
-            };
-            if chans.is_empty() {
+            if ids.is_empty() {
                 continue;
             }
-            if !m.indexed() {
-                fast = false;
-                break;
-            }
-            plan.push((fi, chans, m.start.unwrap_or(0), m.end.unwrap_or(0)));
+            let (lo, hi) = match &fm.storage {
+                Storage::Mcap(m) => {
+                    fast &= m.indexed();
+                    (m.start.unwrap_or(0), m.end.unwrap_or(0))
+                }
+                Storage::Sqlite(s) => ids
+                    .iter()
+                    .filter_map(|id| s.stats.get(id))
+                    .filter(|st| st.0 > 0)
+                    .fold((u64::MAX, 0), |(lo, hi), st| (lo.min(st.1), hi.max(st.2))),
+            };
+            plan.push((fi, ids, lo, hi));
         }
         // Files must follow each other in time (ties resolved by file order, as the merge does).
         plan.sort_by_key(|p| (p.2, p.0));
@@ -833,41 +837,59 @@ impl Bag {
             }
             return Ok(());
         }
-        for (fi, chans, _, _) in &plan {
+        for (fi, ids, _, _) in &plan {
             let fm = &self.files[*fi];
-            let Storage::Mcap(m) = &fm.storage else {
-                continue;
-            };
-            let topics: Vec<(u16, usize)> = chans
+            let topics: Vec<(i64, usize)> = ids
                 .iter()
-                .map(|c| (*c, fm.topic_of.get(&i64::from(*c)).copied().unwrap_or(0)))
+                .map(|c| (*c, fm.topic_of.get(c).copied().unwrap_or(0)))
                 .collect();
-            let mut f = |r: crate::mcap_read::RawRec<'_>| {
-                let ti = topics
-                    .iter()
-                    .find(|(c, _)| *c == r.channel_id)
-                    .map_or(0, |t| t.1);
-                visit(RawMessage {
-                    topic: &self.topic_names[ti],
-                    topic_index: ti,
-                    log_time_ns: r.log_time,
-                    publish_time_ns: Some(r.publish_time),
-                    sequence: Some(r.sequence),
-                    data: r.data,
-                    file_index: *fi,
-                    record: r.record,
-                })
-            };
-            match m.for_each_indexed(chans, filter.start_ns, filter.end_ns, &mut f) {
-                Some(Ok(ControlFlow::Continue(()))) => {}
-                Some(Ok(ControlFlow::Break(()))) => return Ok(()),
-                Some(Err(e)) => return Err(e),
-                None => {
-                    return Err(Error::NotABag {
-                        place: Place::file(&m.path),
-                        cause: "summary vanished".into(),
-                    });
+            let topic = |id: i64| topics.iter().find(|(c, _)| *c == id).map_or(0, |t| t.1);
+            let flow = match &fm.storage {
+                Storage::Mcap(m) => {
+                    let chans: Vec<u16> =
+                        ids.iter().filter_map(|&i| u16::try_from(i).ok()).collect();
+                    let mut f = |r: crate::mcap_read::RawRec<'_>| {
+                        let ti = topic(i64::from(r.channel_id));
+                        visit(RawMessage {
+                            topic: &self.topic_names[ti],
+                            topic_index: ti,
+                            log_time_ns: r.log_time,
+                            publish_time_ns: Some(r.publish_time),
+                            sequence: Some(r.sequence),
+                            data: r.data,
+                            file_index: *fi,
+                            record: r.record,
+                        })
+                    };
+                    match m.for_each_indexed(&chans, filter.start_ns, filter.end_ns, &mut f) {
+                        Some(r) => r?,
+                        None => {
+                            return Err(Error::NotABag {
+                                place: Place::file(&m.path),
+                                cause: "summary vanished".into(),
+                            });
+                        }
+                    }
                 }
+                Storage::Sqlite(s) => {
+                    let mut f = |r: crate::sqlite_read::SqlRef<'_>| {
+                        let ti = topic(r.topic_id);
+                        visit(RawMessage {
+                            topic: &self.topic_names[ti],
+                            topic_index: ti,
+                            log_time_ns: r.timestamp,
+                            publish_time_ns: None,
+                            sequence: None,
+                            data: r.data,
+                            file_index: *fi,
+                            record: row_ref(r.row),
+                        })
+                    };
+                    s.for_each(ids, filter.start_ns, filter.end_ns, &mut f)?
+                }
+            };
+            if flow.is_break() {
+                return Ok(());
             }
         }
         Ok(())

@@ -285,18 +285,7 @@ impl SqliteFile {
     ) -> Result<Box<dyn Iterator<Item = Result<SqlMessage>> + Send>> {
         let path = self.path.clone();
         let conn = open_conn(&path)?;
-        let ids: Vec<String> = topic_ids.iter().map(|i| i.to_string()).collect();
-        let mut q = format!(
-            "SELECT id, topic_id, timestamp, data FROM messages WHERE topic_id IN ({})",
-            ids.join(",")
-        );
-        if let Some(s) = start {
-            q.push_str(&format!(" AND timestamp >= {}", s.min(i64::MAX as u64)));
-        }
-        if let Some(e) = end {
-            q.push_str(&format!(" AND timestamp < {}", e.min(i64::MAX as u64)));
-        }
-        q.push_str(" ORDER BY timestamp, id");
+        let q = messages_query(topic_ids, start, end);
         // Prepare here so that SQL errors surface synchronously.
         conn.prepare(&q)
             .map_err(|e| sql_err(&path, "messages", None, e))?;
@@ -375,6 +364,103 @@ impl SqliteFile {
             rx: Some(rx),
             handle: Some(handle),
         }))
+    }
+}
+
+/// The query selecting messages of `topic_ids` in `[start, end)`, ordered by (timestamp, id).
+fn messages_query(topic_ids: &[i64], start: Option<u64>, end: Option<u64>) -> String {
+    let ids: Vec<String> = topic_ids.iter().map(|i| i.to_string()).collect();
+    let mut q = format!(
+        "SELECT id, topic_id, timestamp, data FROM messages WHERE topic_id IN ({})",
+        ids.join(",")
+    );
+    if let Some(s) = start {
+        q.push_str(&format!(" AND timestamp >= {}", s.min(i64::MAX as u64)));
+    }
+    if let Some(e) = end {
+        q.push_str(&format!(" AND timestamp < {}", e.min(i64::MAX as u64)));
+    }
+    q.push_str(" ORDER BY timestamp, id");
+    q
+}
+
+/// A message row borrowed from sqlite (valid during one visitor call).
+pub(crate) struct SqlRef<'a> {
+    pub topic_id: i64,
+    pub timestamp: u64,
+    pub data: &'a [u8],
+    pub row: i64,
+}
+
+impl SqliteFile {
+    /// Visit the messages [`SqliteFile::messages`] yields, on the calling thread, with the
+    /// `data` blob borrowed from sqlite's row buffer (no copy, no channel).
+    pub(crate) fn for_each(
+        &self,
+        topic_ids: &[i64],
+        start: Option<u64>,
+        end: Option<u64>,
+        f: &mut dyn FnMut(SqlRef<'_>) -> std::ops::ControlFlow<()>,
+    ) -> Result<std::ops::ControlFlow<()>> {
+        let path = &self.path;
+        let conn = open_conn(path)?;
+        let q = messages_query(topic_ids, start, end);
+        let mut st = conn
+            .prepare(&q)
+            .map_err(|e| sql_err(path, "messages", None, e))?;
+        let mut rows = st
+            .query([])
+            .map_err(|e| sql_err(path, "messages", None, e))?;
+        let mut last_row = None;
+        loop {
+            let r = match rows.next() {
+                Ok(Some(r)) => r,
+                Ok(None) => return Ok(std::ops::ControlFlow::Continue(())),
+                Err(e) => {
+                    return Err(sql_err(
+                        path,
+                        "messages",
+                        last_row,
+                        format!("after this row: {e}"),
+                    ));
+                }
+            };
+            let row: i64 = r
+                .get(0)
+                .map_err(|e| sql_err(path, "messages", last_row, e))?;
+            last_row = Some(row);
+            let e = |e: rusqlite::Error| sql_err(path, "messages", Some(row), e);
+            let topic_id: i64 = r.get(1).map_err(e)?;
+            let ts: i64 = r.get(2).map_err(e)?;
+            let data: &[u8] = match r.get_ref(3).map_err(e)? {
+                rusqlite::types::ValueRef::Blob(b) | rusqlite::types::ValueRef::Text(b) => b,
+                other => {
+                    return Err(sql_err(
+                        path,
+                        "messages",
+                        Some(row),
+                        format!("data is {:?}, not a blob", other.data_type()),
+                    ));
+                }
+            };
+            if ts < 0 {
+                return Err(sql_err(
+                    path,
+                    "messages",
+                    Some(row),
+                    format!("negative timestamp {ts}"),
+                ));
+            }
+            let flow = f(SqlRef {
+                topic_id,
+                timestamp: ts as u64,
+                data,
+                row,
+            });
+            if flow.is_break() {
+                return Ok(flow);
+            }
+        }
     }
 }
 
