@@ -1,6 +1,7 @@
 //! `bag echo`: the messages of one topic, decoded by schema, as YAML text or JSON lines.
 
 use std::io::Write;
+use std::ops::ControlFlow;
 
 use anyhow::{Context, Result, bail};
 
@@ -33,30 +34,46 @@ pub fn run(args: &EchoArgs, out: &mut dyn Write) -> Result<()> {
         start_ns: args.start,
         end_ns: args.end,
     };
-    for (printed, msg) in bag.messages(&selection.to_filter())?.enumerate() {
-        if args.limit.is_some_and(|n| printed as u64 >= n) {
-            break;
+    // Borrowed payloads (no copy per message); the first error stops the walk.
+    let mut printed = 0u64;
+    let mut failed: Option<anyhow::Error> = None;
+    let mut line = String::new();
+    bag.for_each_raw(&selection.to_filter(), |msg| {
+        if args.limit.is_some_and(|n| printed >= n) {
+            return ControlFlow::Break(());
         }
-        let msg = msg?;
-        let value = bag.decode(&msg).with_context(|| {
-            format!(
-                "decoding message {printed} of {} (log time {} ns) as {type_name}",
-                msg.topic, msg.log_time_ns
-            )
-        })?;
-        if args.json {
-            let mut line = format!(
-                "{{\"topic\":{},\"log_time_ns\":{},\"msg\":",
-                serde_json::Value::String(msg.topic.to_string()),
-                msg.log_time_ns
-            );
-            write_json_message(&mut line, &value);
-            line.push('}');
-            writeln!(out, "{line}")?;
-        } else {
-            write_message_yaml(out, &value, 0, &opts)?;
-            writeln!(out, "---")?;
+        let r = (|| -> Result<()> {
+            let value = bag.decode_raw(&msg).with_context(|| {
+                format!(
+                    "decoding message {printed} of {} (log time {} ns) as {type_name}",
+                    msg.topic, msg.log_time_ns
+                )
+            })?;
+            if args.json {
+                line.clear();
+                line.push_str("{\"topic\":");
+                line.push_str(&serde_json::Value::String(msg.topic.to_string()).to_string());
+                line.push_str(&format!(",\"log_time_ns\":{},\"msg\":", msg.log_time_ns));
+                write_json_message(&mut line, &value);
+                line.push('}');
+                writeln!(out, "{line}")?;
+            } else {
+                write_message_yaml(out, &value, 0, &opts)?;
+                writeln!(out, "---")?;
+            }
+            Ok(())
+        })();
+        printed += 1;
+        match r {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                failed = Some(e);
+                ControlFlow::Break(())
+            }
         }
+    })?;
+    if let Some(e) = failed {
+        return Err(e);
     }
     out.flush()?;
     Ok(())
