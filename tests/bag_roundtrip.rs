@@ -381,3 +381,110 @@ fn bag_roundtrip_borrowed_iteration_on_compressed_and_overlapping_chunks() {
         }
     }
 }
+
+/// The dynamic decoder against ROS 2's own serializer: `test_msgs` messages (`wstring` with
+/// non-BMP characters, `char`, `byte`, bounded strings and bounded sequences, nested bounded
+/// sequences of messages) serialized by `rclpy.serialization` with rmw_fastrtps_cpp
+/// (`tests/oracles/bag_wide_cdr.py`) decode to the values that went in. The same payloads with
+/// tightened bounds in the schema fail with an error naming the field and the bound.
+#[test]
+fn bag_roundtrip_dynamic_decoder_matches_ros2_serialization() {
+    let Some(py) = support::python() else { return };
+    let out = Command::new(&py)
+        .arg(support::oracle("bag_wide_cdr.py"))
+        .output()
+        .expect("bag_wide_cdr.py");
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        if err.contains("No module named 'test_msgs'") && !support::oracles_required() {
+            println!(
+                "SKIP: test_msgs wheel absent (pip install -r tests/oracles/requirements.txt)"
+            );
+            return;
+        }
+        panic!("bag_wide_cdr.py: {err}");
+    }
+    let hex = |s: &str| -> Vec<u8> {
+        (0..s.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&s[i..i + 2], 16).expect("hex"))
+            .collect()
+    };
+    let mut seen = std::collections::BTreeMap::<String, usize>::new();
+    let mut bound_errors = 0;
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: Json = serde_json::from_str(line).expect("json");
+        let ty = v["type"].as_str().expect("type");
+        let text = v["schema"].as_str().expect("schema");
+        let cdr = hex(v["cdr_hex"].as_str().expect("cdr"));
+        let schema = ste_rosbag::Schema::parse(ty, text).expect("schema parses");
+        // rclpy hands back a buffer longer than the message (uninitialized tail), so decode
+        // the message at its start and check it ends inside the buffer.
+        let (msg, used) = schema.decode_prefix(&cdr).expect("decodes");
+        assert!(used <= cdr.len());
+        let ours = msg.to_json();
+        assert!(
+            crate::bag_real::json_eq(&ours, &v["expect"]),
+            "{ty}: ours {ours}\noracle {}",
+            v["expect"]
+        );
+        *seen.entry(ty.to_string()).or_default() += 1;
+        // Tightened bounds: every payload that exceeds them is rejected, naming the field.
+        let tight: &[(&str, &str, &str)] = &[
+            (
+                "WStrings",
+                "wstring wstring_value\n",
+                "wstring<=3 wstring_value\n",
+            ),
+            (
+                "Strings",
+                "string<=22 bounded_string_value\n",
+                "string<=21 bounded_string_value\n",
+            ),
+            (
+                "UnboundedSequences",
+                "int32[] int32_values\n",
+                "int32[<=3] int32_values\n",
+            ),
+            (
+                "BoundedPlainSequences",
+                "int16[<=3] int16_values\n",
+                "int16[<=1] int16_values\n",
+            ),
+        ];
+        for (t, from, to) in tight {
+            if ty != format!("test_msgs/msg/{t}") {
+                continue;
+            }
+            let field = from.trim().split(' ').nth(1).expect("field");
+            let len = match &ours[field] {
+                Json::Array(a) => a.len(),
+                Json::String(s) if *t == "WStrings" => s.encode_utf16().count(),
+                Json::String(s) => s.len(),
+                other => panic!("{ty}.{field}: {other}"),
+            };
+            let bound: usize = to
+                .split("<=")
+                .nth(1)
+                .and_then(|b| b.split([' ', ']']).next())
+                .and_then(|b| b.parse().ok())
+                .expect("bound");
+            let tightened =
+                ste_rosbag::Schema::parse(ty, &text.replacen(from, to, 1)).expect("parse");
+            match tightened.decode_prefix(&cdr) {
+                Ok(_) => assert!(len <= bound, "{ty}: {field} of {len} passed bound {bound}"),
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(len > bound, "{ty}: {e}");
+                    assert!(
+                        e.contains(field) && e.contains(&format!("exceeds bound {bound}")),
+                        "{e}"
+                    );
+                    bound_errors += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(seen.values().sum::<usize>(), 27, "{seen:?}");
+    assert!(bound_errors >= 4, "{bound_errors}");
+}

@@ -4,16 +4,19 @@
 //! `00 00 00 00` big-endian); alignment is relative to the byte after it. Up to 3 bytes of
 //! trailing padding after the last field are accepted; more is an error, as is a payload that
 //! ends early or a sequence length larger than the bytes that remain (checked before any
-//! allocation).
+//! allocation). Bounds are enforced: `string<=N` (bytes), `wstring<=N` (UTF-16 code units)
+//! and `T[<=N]` beyond their bound are errors naming the field. `wstring`/`wchar` use the
+//! schema's [`crate::WideChars`] layout.
 
 use crate::error::{Error, Place, Result};
-use crate::schema::{ArrayKind, ElemType, Primitive, Schema};
+use crate::schema::{ArrayKind, ElemType, Primitive, Schema, WideChars};
 use crate::value::{MessageValue, Value};
 
 struct Reader<'a> {
     buf: &'a [u8],
     pos: usize,
     le: bool,
+    wide: WideChars,
 }
 
 /// Decoding failure before the field path is known.
@@ -72,6 +75,14 @@ impl<'a> Reader<'a> {
     fn u32(&mut self) -> R<u32> {
         Ok(u32::from_le_bytes(self.arr::<4>()?))
     }
+    /// `wchar` as the integer type of its wire layout; other primitives unchanged.
+    fn resolve(&self, p: Primitive) -> Primitive {
+        match (p, self.wide) {
+            (Primitive::WChar, WideChars::U32Units) => Primitive::U32,
+            (Primitive::WChar, WideChars::U16Units) => Primitive::U16,
+            (p, _) => p,
+        }
+    }
     fn prim(&mut self, p: Primitive) -> R<Value> {
         Ok(match p {
             Primitive::Bool => {
@@ -95,6 +106,10 @@ impl<'a> Reader<'a> {
             Primitive::U64 => Value::U64(u64::from_le_bytes(self.arr()?)),
             Primitive::F32 => Value::F32(f32::from_le_bytes(self.arr()?)),
             Primitive::F64 => Value::F64(f64::from_le_bytes(self.arr()?)),
+            Primitive::WChar => match self.wide {
+                WideChars::U32Units => Value::U32(u32::from_le_bytes(self.arr()?)),
+                WideChars::U16Units => Value::U16(u16::from_le_bytes(self.arr()?)),
+            },
         })
     }
     fn string(&mut self, bound: Option<usize>) -> R<String> {
@@ -131,35 +146,50 @@ impl<'a> Reader<'a> {
             }),
         }
     }
+    /// `wstring`: a `uint32` count of UTF-16 code units, then the units (4 or 2 bytes each,
+    /// see [`WideChars`]), no terminator.
     fn wstring(&mut self, bound: Option<usize>) -> R<String> {
         let start = self.pos;
         let n = self.u32()? as usize;
-        if n > self.remaining() / 4 {
+        let unit = match self.wide {
+            WideChars::U32Units => 4,
+            WideChars::U16Units => 2,
+        };
+        if n > self.remaining() / unit {
             return self.fail(format!(
-                "wstring of {n} characters longer than the {} bytes left",
+                "wstring of {n} code units longer than the {} bytes left",
                 self.remaining()
             ));
         }
         if let Some(b) = bound
             && n > b
         {
-            return self.fail(format!("wstring of {n} characters exceeds bound {b}"));
+            return Err(Fail {
+                offset: start,
+                cause: format!("wstring of {n} code units exceeds bound {b}"),
+                path: vec![],
+            });
         }
-        let mut s = String::with_capacity(n);
+        let mut units = Vec::with_capacity(n);
         for _ in 0..n {
-            let c = self.u32()?;
-            match char::from_u32(c) {
-                Some(ch) => s.push(ch),
-                None => {
-                    return Err(Fail {
-                        offset: start,
-                        cause: format!("wstring character {c:#x} invalid"),
-                        path: vec![],
-                    });
-                }
-            }
+            let u = match self.wide {
+                WideChars::U32Units => self.u32()?,
+                WideChars::U16Units => u32::from(u16::from_le_bytes(self.arr()?)),
+            };
+            let Ok(u) = u16::try_from(u) else {
+                return Err(Fail {
+                    offset: self.pos - 4,
+                    cause: format!("wstring unit {u:#x} is not a UTF-16 code unit"),
+                    path: vec![],
+                });
+            };
+            units.push(u);
         }
-        Ok(s)
+        String::from_utf16(&units).map_err(|e| Fail {
+            offset: start,
+            cause: format!("wstring is not UTF-16: {e}"),
+            path: vec![],
+        })
     }
 }
 
@@ -226,6 +256,9 @@ macro_rules! numbers {
 /// An array or sequence of `n` primitives, decoded by one bounds check and a bulk conversion
 /// (CDR aligns the first element; the others follow without padding).
 fn prim_array(rd: &mut Reader<'_>, p: Primitive, n: usize) -> R<Value> {
+    if p == Primitive::WChar {
+        return prim_array(rd, rd.resolve(p), n);
+    }
     let size = p.size();
     if n > 0 && size > 1 {
         rd.align(size)?;
@@ -266,6 +299,7 @@ fn prim_array(rd: &mut Reader<'_>, p: Primitive, n: usize) -> R<Value> {
         Primitive::U64 => Value::U64s(numbers!(bytes, le, u64)),
         Primitive::F32 => Value::F32s(numbers!(bytes, le, f32)),
         Primitive::F64 => Value::F64s(numbers!(bytes, le, f64)),
+        Primitive::WChar => return rd.fail("wchar array layout not resolved"),
     })
 }
 
@@ -318,6 +352,26 @@ impl Schema {
     ///
     /// Errors are [`Error::Cdr`] without a file; the bag layer adds the place with [`Error::at`].
     pub fn decode(&self, payload: &[u8]) -> Result<MessageValue> {
+        let (v, used) = self.decode_prefix(payload)?;
+        let left = payload.len() - used;
+        if left > 3 {
+            return Err(Error::Cdr {
+                place: Place::default(),
+                type_name: self.root().name.clone(),
+                offset: used,
+                field: "<end>".into(),
+                cause: format!(
+                    "{left} bytes left after the message (at most 3 bytes of padding allowed)"
+                ),
+            });
+        }
+        Ok(v)
+    }
+
+    /// Decode the message at the start of `payload` (with its encapsulation header) and return
+    /// it with the number of bytes it occupies; bytes after it are not looked at (for buffers
+    /// longer than the message, such as `rclpy.serialization` output with rmw_fastrtps).
+    pub fn decode_prefix(&self, payload: &[u8]) -> Result<(MessageValue, usize)> {
         let err = |offset: usize, field: String, cause: String| Error::Cdr {
             place: Place::default(),
             type_name: self.root().name.clone(),
@@ -350,18 +404,11 @@ impl Schema {
             buf: payload,
             pos: 4,
             le,
+            wide: self.wide_chars(),
         };
         let v = message(self, &mut rd, self.root_index())
             .map_err(|f| err(f.offset, join_path(f.path), f.cause))?;
-        let left = rd.remaining();
-        if left > 3 {
-            return Err(err(
-                rd.pos,
-                "<end>".into(),
-                format!("{left} bytes left after the message (at most 3 bytes of padding allowed)"),
-            ));
-        }
-        Ok(v)
+        Ok((v, rd.pos))
     }
 }
 
@@ -476,8 +523,8 @@ mod tests {
             let mut buf = vec![0, u8::from(le), 0, 0];
             buf.extend(body.iter().map(|b| if bools01 && p == Primitive::Bool { b & 1 } else { *b }));
             let skip = skip.min(buf.len() - 4);
-            let mut a = Reader { buf: &buf, pos: 4 + skip, le };
-            let mut b = Reader { buf: &buf, pos: 4 + skip, le };
+            let mut a = Reader { buf: &buf, pos: 4 + skip, le, wide: WideChars::U32Units };
+            let mut b = Reader { buf: &buf, pos: 4 + skip, le, wide: WideChars::U32Units };
             let bulk = prim_array(&mut a, p, n);
             let each = if n > 0 && p.size() > 1 { b.align(p.size()) } else { Ok(()) }
                 .and_then(|()| elementwise(&mut b, p, n));
@@ -534,5 +581,82 @@ mod tests {
         bad[12] = 2;
         let e = s.decode(&bad).unwrap_err().to_string();
         assert!(e.contains("b[0]") && e.contains("bool byte is 2"), "{e}");
+    }
+
+    /// `wstring` / `wchar` in both layouts (rmw_fastrtps: 4-byte units, checked against
+    /// rclpy in the root tests; XTypes / rmw_cyclonedds: 2-byte units): UTF-16 code units,
+    /// surrogate pairs joined, bad units and bounds rejected.
+    #[test]
+    fn wide_chars_both_layouts() {
+        let text = "wstring w\nwchar c\nwchar[2] cs\nwstring<=2 b\n";
+        let units: Vec<u16> = "a😀".encode_utf16().collect(); // 3 units
+        for wide in [WideChars::U32Units, WideChars::U16Units] {
+            let s = Schema::parse("t/msg/W", text)
+                .unwrap()
+                .with_wide_chars(wide);
+            assert_eq!(s.wide_chars(), wide);
+            let unit = |p: &mut Vec<u8>, u: u16| match wide {
+                WideChars::U32Units => p.extend(u32::from(u).to_le_bytes()),
+                WideChars::U16Units => p.extend(u.to_le_bytes()),
+            };
+            let align = |p: &mut Vec<u8>, n: usize| {
+                while !(p.len() - 4).is_multiple_of(n) {
+                    p.push(0);
+                }
+            };
+            let w = if wide == WideChars::U32Units { 4 } else { 2 };
+            let mut p = vec![0, 1, 0, 0];
+            p.extend(3u32.to_le_bytes());
+            for u in &units {
+                unit(&mut p, *u);
+            }
+            align(&mut p, w);
+            unit(&mut p, 0x41);
+            align(&mut p, w);
+            unit(&mut p, 0x42);
+            unit(&mut p, 0xe9);
+            align(&mut p, 4);
+            let ok_end = p.len();
+            p.extend(2u32.to_le_bytes());
+            unit(&mut p, 0x78);
+            unit(&mut p, 0x79);
+            let v = s.decode(&p).unwrap();
+            assert_eq!(v.get("w").and_then(Value::as_str), Some("a😀"));
+            let (c, cs) = (v.get("c").unwrap(), v.get("cs").unwrap());
+            assert_eq!(c.as_f64(), Some(65.0));
+            assert_eq!(cs.as_f64s(), Some(vec![66.0, 233.0]));
+            assert_eq!(
+                serde_json::to_string(&v).unwrap(),
+                r#"{"w":"a😀","c":65,"cs":[66,233],"b":"xy"}"#
+            );
+            // bound: 3 units in a wstring<=2
+            let mut long = p[..ok_end].to_vec();
+            long.extend(3u32.to_le_bytes());
+            for u in [0x78, 0x79, 0x7a] {
+                unit(&mut long, u);
+            }
+            let e = s.decode(&long).unwrap_err().to_string();
+            assert!(
+                e.contains("field b") || e.contains(" b:") || e.contains("b "),
+                "{e}"
+            );
+            assert!(e.contains("exceeds bound 2"), "{e}");
+            // a lone surrogate is not UTF-16
+            let mut bad = vec![0, 1, 0, 0];
+            bad.extend(1u32.to_le_bytes());
+            unit(&mut bad, 0xd83d);
+            let s1 = Schema::parse("t/msg/V", "wstring w\n")
+                .unwrap()
+                .with_wide_chars(wide);
+            let e = s1.decode(&bad).unwrap_err().to_string();
+            assert!(e.contains("not UTF-16"), "{e}");
+        }
+        // a 4-byte unit above 0xffff
+        let s1 = Schema::parse("t/msg/V", "wstring w\n").unwrap();
+        let mut bad = vec![0, 1, 0, 0];
+        bad.extend(1u32.to_le_bytes());
+        bad.extend(0x1f600u32.to_le_bytes());
+        let e = s1.decode(&bad).unwrap_err().to_string();
+        assert!(e.contains("not a UTF-16 code unit"), "{e}");
     }
 }

@@ -77,6 +77,6 @@ mod yaml;
 pub use error::{Error, Place, RecordRef, Result};
 pub use info::{BagInfo, Definition, QosDuration, QosProfile, StorageId, TopicInfo};
 pub use reader::{Bag, BagMessage, Filter, Messages, RawMessage, decode_typed, known_definition};
-pub use schema::{ArrayKind, ElemType, Field, MessageType, Primitive, Schema};
+pub use schema::{ArrayKind, ElemType, Field, MessageType, Primitive, Schema, WideChars};
 pub use value::{MessageValue, Value};
 pub use writer::{BagWriter, Compression, TopicSpec, WriteSummary, WriterOptions};

@@ -7,6 +7,8 @@
 //! sequences `T[]` and bounded sequences `T[<=N]`, type names with or without `/msg/`,
 //! relative type names resolved in the enclosing package, `Header` as `std_msgs/msg/Header`
 //! and the ROS 1 primitives `time` / `duration` as `builtin_interfaces/msg/{Time,Duration}`.
+//! Primitives: the `.msg` ones (`char` is an unsigned 8-bit integer, as in ROS 2) plus the
+//! IDL `wchar`; `wstring` and `wchar` follow the schema's [`WideChars`] layout.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -42,6 +44,21 @@ pub enum Primitive {
     F32,
     /// `float64`.
     F64,
+    /// `wchar` (IDL; one UTF-16 code unit, on the wire as wide as the schema's [`WideChars`]).
+    WChar,
+}
+
+/// How wide characters (`wstring`, `wchar`) are laid out in CDR: a `wstring` is a `uint32`
+/// count of UTF-16 code units (no terminator) followed by the units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WideChars {
+    /// Each unit in 4 bytes (`wchar_t` on Linux): what rmw_fastrtps (Fast-CDR, the default RMW
+    /// of every ROS 2 distribution) writes; checked against `rclpy.serialization` with
+    /// rmw_fastrtps_cpp (Jazzy) and `test_msgs/msg/WStrings`.
+    #[default]
+    U32Units,
+    /// Each unit in 2 bytes (`char16_t`): the XTypes layout, as rmw_cyclonedds writes it.
+    U16Units,
 }
 
 impl Primitive {
@@ -61,6 +78,7 @@ impl Primitive {
             "uint64" => Primitive::U64,
             "float32" => Primitive::F32,
             "float64" => Primitive::F64,
+            "wchar" => Primitive::WChar,
             _ => return None,
         })
     }
@@ -80,9 +98,10 @@ impl Primitive {
             Primitive::U64 => "uint64",
             Primitive::F32 => "float32",
             Primitive::F64 => "float64",
+            Primitive::WChar => "wchar",
         }
     }
-    /// Size (and CDR alignment) in bytes.
+    /// Size (and CDR alignment) in bytes (`wchar`: 2, its smallest layout; see [`WideChars`]).
     pub fn size(self) -> usize {
         match self {
             Primitive::Bool | Primitive::Byte | Primitive::Char | Primitive::I8 | Primitive::U8 => {
@@ -91,6 +110,8 @@ impl Primitive {
             Primitive::I16 | Primitive::U16 => 2,
             Primitive::I32 | Primitive::U32 | Primitive::F32 => 4,
             Primitive::I64 | Primitive::U64 | Primitive::F64 => 8,
+            // the smaller of the two layouts (minimal sizes); the decoder uses the real width
+            Primitive::WChar => 2,
         }
     }
 }
@@ -168,6 +189,7 @@ pub struct Schema {
     types: Vec<Arc<MessageType>>,
     min_sizes: Vec<usize>,
     root: usize,
+    wide: WideChars,
 }
 
 /// Normalize a type name to `pkg/msg/Type` (`pkg/Type` gains `/msg/`; other 3-part names stay).
@@ -593,6 +615,7 @@ impl Schema {
             types,
             min_sizes: Vec::new(),
             root: 0,
+            wide: WideChars::default(),
         };
         schema.min_sizes = schema.compute_min_sizes()?;
         Ok(schema)
@@ -644,6 +667,16 @@ impl Schema {
             .collect()
     }
 
+    /// The same schema decoding wide characters with layout `wide` (default
+    /// [`WideChars::U32Units`]).
+    pub fn with_wide_chars(mut self, wide: WideChars) -> Schema {
+        self.wide = wide;
+        self
+    }
+    /// The wide-character layout the decoder uses.
+    pub fn wide_chars(&self) -> WideChars {
+        self.wide
+    }
     /// The root type.
     pub fn root(&self) -> &Arc<MessageType> {
         &self.types[self.root]
