@@ -620,14 +620,19 @@ fn sliding_min(v: &[f64], len: usize, pre: &mut Vec<f64>, suf: &mut Vec<f64>) {
     pre.extend_from_slice(v);
     suf.clear();
     suf.extend_from_slice(v);
+    // Running minima kept in a register (no store-to-load chain through memory).
     for block in pre.chunks_mut(len) {
-        for i in 1..block.len() {
-            block[i] = fmin(block[i], block[i - 1]);
+        let mut m = f64::INFINITY;
+        for x in block.iter_mut() {
+            m = fmin(m, *x);
+            *x = m;
         }
     }
     for block in suf.chunks_mut(len) {
-        for i in (1..block.len()).rev() {
-            block[i - 1] = fmin(block[i - 1], block[i]);
+        let mut m = f64::INFINITY;
+        for x in block.iter_mut().rev() {
+            m = fmin(m, *x);
+            *x = m;
         }
     }
 }
