@@ -136,6 +136,38 @@ fn kg_matches_numpy_reference_f16() {
 }
 
 #[test]
+fn kg_python_ivf_with_int8_codes_matches_reference() {
+    for (seed, dtype) in [(21, "f16+ivf"), (22, "f32+ivf")] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("py_ivf.kg");
+        let Some(exp) = oracle(&path, seed, dtype) else {
+            return;
+        };
+        let kg = Kg::open(&path).expect("Python-written KG with an IVF index loads");
+        let ivf = kg.ivf().expect("IVF tensors read");
+        let lists = exp["ivf_lists"].as_u64().unwrap() as usize;
+        assert_eq!(ivf.lists, lists);
+        assert!(ivf.codes.is_some(), "int8 codes read");
+        for (c, case) in exp["cases"].as_array().unwrap().iter().enumerate() {
+            let q = floats(&case["query"]);
+            let k = case["k"].as_u64().unwrap() as usize;
+            // every list probed: the int8 pass + exact re-rank finds the brute-force top-K
+            for search in [Search::Ivf { nprobe: lists }, Search::default()] {
+                let hits = ste_kg::top_k(&kg, &q, k, search).unwrap();
+                assert_eq!(
+                    hits.iter().map(|h| h.id).collect::<Vec<_>>(),
+                    ids(&case["seeds"]),
+                    "{dtype} case {c}: {search:?}"
+                );
+                for (h, s) in hits.iter().zip(floats(&case["seed_scores"])) {
+                    assert!((h.score - s).abs() < 1e-4, "case {c}: {} vs {s}", h.score);
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn kg_python_file_with_bad_checksum_is_rejected() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("py.kg");

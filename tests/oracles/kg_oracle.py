@@ -3,7 +3,11 @@
 computes brute-force coarse (top-K by cosine, bounded BFS) and fine (top-n, successors, tail)
 results.
 
-usage: kg_oracle.py OUT.kg SEED DTYPE(f16|f32) > expected.json
+usage: kg_oracle.py OUT.kg SEED DTYPE(f16|f32|f16+ivf|f32+ivf) > expected.json
+
+With `+ivf` the file also carries an IVF index written by numpy (8 lists: nearest of 8 random
+unit rows; ids grouped by list) with int8 codes of the unit rows in list order (FORMAT.md:
+scale = max|x| / 127, codes = round(x / scale)).
 
 The file layout follows crates/kg/FORMAT.md; this script shares no code with the Rust crate.
 """
@@ -63,6 +67,8 @@ def bfs(succ, seeds, max_depth, max_nodes, n):
 
 def main():
     out_path, seed, dtype = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+    with_ivf = dtype.endswith("+ivf")
+    dtype = dtype.removesuffix("+ivf")
     rng = np.random.default_rng(seed)
     n_videos = int(sys.argv[4]) if len(sys.argv) > 4 else 25
     lengths = rng.integers(5, 40, size=n_videos)
@@ -117,6 +123,27 @@ def main():
         "video.feature": vid_s,
         "edges": np.array(edges, dtype=np.uint32).reshape(-1, 2),
     }
+    ivf_lists = 0
+    if with_ivf:
+        ivf_lists = 8
+        t64 = text_s.astype(np.float64)
+        norms = np.linalg.norm(t64, axis=1, keepdims=True)
+        unit = np.where(norms > 0, t64 / np.where(norms > 0, norms, 1), 0.0)
+        cent = unit[rng.choice(n, ivf_lists, replace=False)]
+        assign = np.argmax(unit @ cent.T, axis=1)
+        ids = np.concatenate([np.flatnonzero(assign == c) for c in range(ivf_lists)])
+        offs = np.concatenate([[0], np.cumsum([np.sum(assign == c) for c in range(ivf_lists)])])
+        rows = unit[ids]
+        m = np.abs(rows).max(axis=1)
+        scale = np.where(m > 0, m / 127.0, 0.0)
+        codes = np.where(
+            scale[:, None] > 0, np.round(rows / np.where(scale > 0, scale, 1)[:, None]), 0
+        )
+        tensors["ivf.centroids"] = cent.astype(np.float32)
+        tensors["ivf.offsets"] = offs.astype(np.uint32)
+        tensors["ivf.ids"] = ids.astype(np.uint32)
+        tensors["ivf.codes"] = np.clip(codes, -127, 127).astype(np.int8)
+        tensors["ivf.scales"] = scale.astype(np.float32)
     h = xxhash.xxh3_64()
     for name in sorted(tensors, key=lambda s: s.encode()):
         h.update(np.ascontiguousarray(tensors[name]).tobytes())
@@ -181,7 +208,7 @@ def main():
             "next": nxt, "tail": tail,
         })
     json.dump({
-        "num_nodes": n, "num_edges": len(edges), "edges": edges,
+        "num_nodes": n, "num_edges": len(edges), "edges": edges, "ivf_lists": ivf_lists,
         "texts": texts, "labels": labels, "rooms": [[rooms[a], rooms[b]] for a, b in zip(src, tgt)],
         "cases": cases,
     }, sys.stdout)
