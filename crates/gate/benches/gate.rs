@@ -256,7 +256,7 @@ criterion_group!(benches, bench);
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
-    if std::env::var_os("STE_GATE_BENCH_SKIP_MISSES").is_none() {
+    if std::env::var_os("STE_GATE_BENCH_SKIP_MISSES").is_none_or(|v| v.is_empty()) {
         misses_table();
     }
 }

@@ -14,16 +14,25 @@
 //!
 //! # How the free cells are found (same set, less work)
 //! Segments are clipped to the window (Liang–Barsky) and walked with an exact integer
-//! Amanatides–Woo traversal in fixed point (2⁻²⁰ cell), without per-step bounds arithmetic. Near
-//! the laser neighbouring beams cross the same cells many times over, so where the beams are dense
-//! the middle of each beam is not walked: instead the cells whose centres lie inside the fan of
-//! triangles (laser, beam j at `m_j`, beam j+1 at `m_j`) are filled by scanline, with `m_j` the
-//! shorter of the two ranges, capped so that the chord is under one cell. Every such cell is crossed
-//! by beam j or j+1 (its centre is within half a cell of one of them, before that beam's end), and
-//! beam k skips only the part of its segment whose cells provably have their centres in the fan
-//! (all triangles within the angle a cell crossed there can subtend reach beyond it), so the union
-//! is exactly the set of cells crossed by the beams. `tests::fast_free_set_matches_dense_sampling`
-//! checks this against sampling every beam at 1/100 cell.
+//! Amanatides–Woo traversal in fixed point (2⁻²⁰ cell), with no per-step float or bounds
+//! arithmetic. Near the laser neighbouring beams cross the same cells many times over (a 1080-beam
+//! scan of a room crosses ~2,700 distinct cells ~48,000 times), so where the beams are dense the
+//! middle of each beam is not walked. Instead the cells whose centres lie inside a fan polygon are
+//! filled by scanline: fan triangle j is (laser, beam j at `m_j`, beam j+1 at `m_j`), `m_j` the
+//! shorter of the two ranges, capped so that the chord is under one cell, so every point of it is
+//! within half a cell of beam j or j+1 before that beam's end and every cell whose centre it holds
+//! is crossed by that beam. Beam k then skips only the parts of its segment whose cells provably
+//! have their centres in the fan: from distance a (levels 1, 3, 8 cells) a crossed cell's centre is
+//! within asin(0.71/a) of the beam, so if every triangle in that angle reaches M the cells crossed
+//! before M − 0.71 are in the fan (`plan_fan` has the bound). The union is therefore exactly the
+//! set of cells the beams cross; `tests::fast_free_set_matches_dense_sampling` checks it against
+//! sampling every beam at 1/100 cell on random scans, poses and resolutions.
+//!
+//! Beam directions come from rotating the previous one by the increment, re-anchored on `sin_cos`
+//! every 32 beams (error ~1e-15, so a hit cell can differ from the per-beam `sin_cos` result only
+//! for an end within ~1e-13 cell of a cell edge); the fixed point likewise only matters within
+//! 1e-6 cell of a cell corner. A laser outside the window (only with an absurd laser offset) now
+//! clears the in-window part of its beams; before, such beams cleared nothing.
 
 use crate::geom::{Pose2, Vec2};
 use crate::scan::Scan;
@@ -617,22 +626,26 @@ fn plan_fan(sc: &mut Scratch, inc: f64) -> bool {
 /// `v[i..i + len]` is `min(suf[i], pre[i + len - 1])`.
 fn sliding_min(v: &[f64], len: usize, pre: &mut Vec<f64>, suf: &mut Vec<f64>) {
     pre.clear();
-    pre.extend_from_slice(v);
+    pre.resize(v.len(), 0.0);
     suf.clear();
-    suf.extend_from_slice(v);
-    // Running minima kept in a register (no store-to-load chain through memory).
-    for block in pre.chunks_mut(len) {
-        let mut m = f64::INFINITY;
-        for x in block.iter_mut() {
-            m = fmin(m, *x);
-            *x = m;
-        }
-    }
-    for block in suf.chunks_mut(len) {
-        let mut m = f64::INFINITY;
-        for x in block.iter_mut().rev() {
-            m = fmin(m, *x);
-            *x = m;
+    suf.resize(v.len(), 0.0);
+    // Running minima kept in registers, the forward and backward chains interleaved (independent,
+    // so they overlap in the pipeline).
+    for ((block, pre), suf) in v
+        .chunks(len)
+        .zip(pre.chunks_mut(len))
+        .zip(suf.chunks_mut(len))
+    {
+        let (mut mf, mut mb) = (f64::INFINITY, f64::INFINITY);
+        for ((x, p), (y, q)) in block
+            .iter()
+            .zip(pre.iter_mut())
+            .zip(block.iter().rev().zip(suf.iter_mut().rev()))
+        {
+            mf = fmin(mf, *x);
+            *p = mf;
+            mb = fmin(mb, *y);
+            *q = mb;
         }
     }
 }
@@ -1005,6 +1018,19 @@ mod tests {
             let scan = wavy_scan(n, angle_min, span, 3.0, seed, 0.04);
             let laser = Pose2::new(lx, ly, yaw);
             check_against_dense_sampling(&mut g, &scan, &laser);
+        }
+    }
+
+    #[test]
+    fn sliding_min_matches_brute_force() {
+        let v: Vec<f64> = (0..97).map(|i| ((i * 37 % 23) as f64).sin()).collect();
+        let (mut pre, mut suf) = (Vec::new(), Vec::new());
+        for len in [1, 2, 5, 16, 97] {
+            sliding_min(&v, len, &mut pre, &mut suf);
+            for i in 0..=(v.len() - len) {
+                let want = v[i..i + len].iter().copied().fold(f64::INFINITY, f64::min);
+                assert_eq!(suf[i].min(pre[i + len - 1]), want, "len {len} at {i}");
+            }
         }
     }
 
