@@ -22,7 +22,7 @@
 //! shorter of the two ranges, capped so that the chord is under one cell, so every point of it is
 //! within half a cell of beam j or j+1 before that beam's end and every cell whose centre it holds
 //! is crossed by that beam. Beam k then skips only the parts of its segment whose cells provably
-//! have their centres in the fan: from distance a (levels 1, 3, 8 cells) a crossed cell's centre is
+//! have their centres in the fan: from distance a (levels 1 and 8 cells) a crossed cell's centre is
 //! within asin(0.71/a) of the beam, so if every triangle in that angle reaches M the cells crossed
 //! before M − 0.71 are in the fan (`plan_fan` has the bound). The union is therefore exactly the
 //! set of cells the beams cross; `tests::fast_free_set_matches_dense_sampling` checks it against
@@ -53,7 +53,7 @@ const FAN_EPS: f64 = 1e-6;
 /// Half a cell diagonal plus margin: a cell crossed at a point lies within this of its centre.
 const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2 + FAN_EPS;
 /// Distances (cells) from the laser before which every beam is walked; one level is picked per beam.
-const FAN_LEVELS: [f64; 3] = [1.0, 3.0, 8.0];
+const FAN_LEVELS: [f64; 2] = [1.0, 8.0];
 /// The fan polygon has a vertex every this many beams (fewer scanline edges).
 const FAN_STRIDE: usize = 4;
 /// Beams are re-anchored on an exact `sin_cos` this often (between, the direction is rotated).
