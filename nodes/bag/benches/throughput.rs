@@ -2,16 +2,19 @@
 //!
 //! ```text
 //! cargo bench -p bag --bench throughput            # BENCH_REPS=5 by default
+//! BENCH_ONLY=raw cargo bench -p bag --bench throughput   # only some tables: decode,raw,write
 //! ```
 //!
 //! Measured in one run, best of `BENCH_REPS` repetitions each, on the Mumble LaserScan bags
 //! (`../shared/bags/real/mumble/*/{db3,mcap}`, `/scan` LaserScan + `/imu_data` Imu):
-//! 1. read + decode: `Bag::open`, every message, decoded by the schema-driven decoder
-//!    (`Bag::decode`, a `MessageValue` tree) and, separately, into ste-msgs structs
-//!    (`Bag::decode_typed`); against `rosbags` (`AnyReader` + `deserialize`, the Python script
-//!    `tests/oracles/bag_tool_bench_rosbags.py`, run on the same files in the same run). Goal ≥ 20×.
+//! 1. read + decode: `Bag::open`, every message visited borrowed (`Bag::for_each_raw`), decoded
+//!    by the schema-driven decoder (`Bag::decode_raw`, a `MessageValue` tree) and, separately,
+//!    into ste-msgs structs (`Bag::decode_typed_raw`); against `rosbags` (`AnyReader` +
+//!    `deserialize`, the Python script `tests/oracles/bag_tool_bench_rosbags.py`, run on the
+//!    same files in the same run). Goal ≥ 20×.
 //! 2. raw MCAP read: `Bag::open` + every message's bytes, no decoding, as file bytes per second,
-//!    against a plain sequential `read` of the same (page-cached) file. Goal ≥ 50 %.
+//!    borrowed (`Bag::for_each_raw`) and owning (`Bag::messages`), against a plain sequential
+//!    `read` of the same (page-cached) file into a reused 1 MiB buffer. Goal ≥ 50 %.
 //! 3. writer: `BagWriter::write_raw` of the LaserScan payloads (zstd chunks, indexes, summary) to
 //!    a file, messages per second.
 //!
