@@ -116,9 +116,15 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let cold = t.elapsed();
     let (rss1, anon1, file1) = rss_kb();
     drop(kg);
-    let warm = median_ms(a.load_reps, || {
-        std::hint::black_box(Kg::open(&a.kg).ok());
-    });
+    // warm: time the open only (the unmap of the previous map happens outside the timing)
+    let mut t_warm = Vec::new();
+    for _ in 0..a.load_reps.max(1) {
+        let t = Instant::now();
+        let kg = Kg::open(&a.kg)?;
+        t_warm.push(t.elapsed());
+        drop(std::hint::black_box(kg));
+    }
+    let warm = pct(&mut t_warm, 0.5);
     let kg = Kg::open(&a.kg)?;
     let n = kg.num_nodes();
     let bytes = kg.file_bytes();
