@@ -2,7 +2,9 @@
 //!
 //! `kg query "find the sink"` runs on the bundled demo KG (`data/demo_kg/demo.kg`) unless
 //! `--kg FILE` (or env `STE_KG`) names another; it encodes the instruction with
-//! all-MiniLM-L6-v2 (`ste-infer`, model fetched by `scripts/fetch_models.sh`).
+//! all-MiniLM-L6-v2 (`ste-infer`, model fetched by `scripts/fetch_models.sh`) and searches with
+//! the library default (`ste_kg::Search::default()`: the IVF index when the KG has one, else the
+//! exact scan; `--exact` forces the exact scan, `--nprobe N` sets the probes).
 
 mod bench;
 
