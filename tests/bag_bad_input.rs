@@ -12,8 +12,49 @@ use crate::support;
 
 /// Open, list and decode everything; the first error, if any.
 #[allow(clippy::result_large_err)] // the error carries its file and record location by design
+/// The borrowed path (`Bag::for_each_raw`) agrees with the owning one (`Bag::messages`) on any
+/// input: the same messages when both succeed; the same error (text) when reading fails, after
+/// a prefix of the owning path's messages (the borrowed path checks a whole chunk before it
+/// hands out its messages).
+fn check_paths(bag: &Bag) {
+    let mut owned = Vec::new();
+    let mut owned_err = None;
+    match bag.messages(&Filter::all()) {
+        Ok(it) => {
+            for m in it {
+                match m {
+                    Ok(m) => owned.push(m),
+                    Err(e) => {
+                        owned_err = Some(e);
+                        break;
+                    }
+                }
+            }
+        }
+        Err(e) => owned_err = Some(e),
+    }
+    let mut borrowed = Vec::new();
+    let r = bag.for_each_raw(&Filter::all(), |m| {
+        borrowed.push(m.to_owned());
+        std::ops::ControlFlow::Continue(())
+    });
+    match (&owned_err, &r) {
+        (None, Ok(())) => assert!(owned == borrowed, "borrowed messages differ"),
+        (Some(a), Err(b)) => {
+            assert_eq!(a.to_string(), b.to_string());
+            assert!(borrowed.len() <= owned.len());
+            assert!(
+                borrowed[..] == owned[..borrowed.len()],
+                "borrowed prefix differs"
+            );
+        }
+        _ => panic!("paths disagree: owning {owned_err:?}, borrowed {r:?}"),
+    }
+}
+
 fn read_all(path: &Path) -> Result<usize, Error> {
     let bag = Bag::open(path)?;
+    check_paths(&bag);
     let mut n = 0;
     for m in bag.messages(&Filter::all())? {
         let m = m?;
@@ -26,6 +67,7 @@ fn read_all(path: &Path) -> Result<usize, Error> {
 #[allow(clippy::result_large_err)]
 fn read_all_bytes(bytes: Vec<u8>) -> Result<usize, Error> {
     let bag = Bag::from_mcap_bytes("mem.mcap", bytes)?;
+    check_paths(&bag);
     let mut n = 0;
     for m in bag.messages(&Filter::all())? {
         let m = m?;

@@ -266,7 +266,17 @@ fn prim_array(rd: &mut Reader<'_>, p: Primitive, n: usize) -> R<Value> {
     let start = rd.pos;
     let left = rd.remaining();
     let Ok(bytes) = rd.take(n.saturating_mul(size)) else {
-        // name the first element that does not fit, as an element-wise decoder would
+        // name the first element that fails, as an element-wise decoder would: an invalid bool
+        // among the bytes that are there, else the first element that does not fit
+        if p == Primitive::Bool
+            && let Some(i) = rd.buf[start..].iter().position(|&b| b > 1)
+        {
+            return Err(Fail {
+                offset: start + i,
+                cause: format!("bool byte is {}, not 0 or 1", rd.buf[start + i]),
+                path: vec![format!("[{i}]")],
+            });
+        }
         let i = left / size;
         return Err(Fail {
             offset: start + i * size,
@@ -507,6 +517,7 @@ mod tests {
     ];
 
     proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 4096, ..Default::default() })]
         /// Typed arrays decode to the same elements, consume the same bytes and fail on the
         /// same inputs as element-wise decoding, for every primitive, both byte orders, any
         /// start offset (alignment) and arbitrary (also bool-invalid, short) payloads.

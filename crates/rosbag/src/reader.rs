@@ -968,6 +968,7 @@ impl Bag {
             heads,
             primed: false,
             failed: false,
+            pending: None,
         })
     }
 }
@@ -992,6 +993,8 @@ pub struct Messages<'a> {
     heads: Vec<Option<BagMessage>>,
     primed: bool,
     failed: bool,
+    /// A read error met while refilling a head: returned after the message taken before it.
+    pending: Option<Error>,
 }
 
 impl Iterator for Messages<'_> {
@@ -999,6 +1002,10 @@ impl Iterator for Messages<'_> {
     fn next(&mut self) -> Option<Self::Item> {
         if self.failed {
             return None;
+        }
+        if let Some(e) = self.pending.take() {
+            self.failed = true;
+            return Some(Err(e));
         }
         if !self.primed {
             self.primed = true;
@@ -1022,10 +1029,8 @@ impl Iterator for Messages<'_> {
         let mut out = self.heads[i].take()?;
         match self.sources[i].next() {
             Some(Ok(m)) => self.heads[i] = Some(m),
-            Some(Err(e)) => {
-                self.failed = true;
-                return Some(Err(e));
-            }
+            // hand out the message already read; the error comes next
+            Some(Err(e)) => self.pending = Some(e),
             None => {}
         }
         if self.bag.message_zstd {

@@ -13,6 +13,17 @@ fuzz_target!(|data: &[u8]| {
         let Ok(m) = m else { break };
         let _ = bag.decode(&m);
     }
+    // the borrowed path on the same bytes
+    let mut n = 0usize;
+    let _ = bag.for_each_raw(&Filter::all(), |m| {
+        let _ = bag.decode_raw(&m);
+        n += 1;
+        if n < 10_000 {
+            std::ops::ControlFlow::Continue(())
+        } else {
+            std::ops::ControlFlow::Break(())
+        }
+    });
     if let Some(t) = bag.info().topics.first() {
         let f = Filter::topics([t.name.clone()]).time_range(Some(bag.info().start_ns + 1), Some(bag.info().end_ns));
         if let Ok(it) = bag.messages(&f) {
