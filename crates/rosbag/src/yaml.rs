@@ -32,7 +32,7 @@ pub(crate) fn parse(text: &str) -> Option<Value> {
     }
     let mut i = 0;
     let indent = lines[0].0;
-    let v = block(&mut lines, &mut i, indent)?;
+    let v = block(&mut lines, &mut i, indent, 0)?;
     (i == lines.len()).then_some(v)
 }
 
@@ -40,15 +40,21 @@ fn is_item(content: &str) -> bool {
     content == "-" || content.starts_with("- ")
 }
 
-fn block(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Value> {
+/// Nesting deeper than this is left to serde_yaml (and its recursion limit).
+const MAX_DEPTH: usize = 32;
+
+fn block(lines: &mut [(usize, &str)], i: &mut usize, indent: usize, depth: usize) -> Option<Value> {
+    if depth > MAX_DEPTH {
+        return None;
+    }
     if is_item(lines.get(*i)?.1) {
-        seq(lines, i, indent)
+        seq(lines, i, indent, depth + 1)
     } else {
-        map(lines, i, indent)
+        map(lines, i, indent, depth + 1)
     }
 }
 
-fn seq(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Value> {
+fn seq(lines: &mut [(usize, &str)], i: &mut usize, indent: usize, depth: usize) -> Option<Value> {
     let mut items = Vec::new();
     while let Some(&(ind, content)) = lines.get(*i) {
         if ind != indent || !is_item(content) {
@@ -58,7 +64,7 @@ fn seq(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Valu
         if rest.is_empty() {
             *i += 1;
             match lines.get(*i) {
-                Some(&(next, _)) if next > indent => items.push(block(lines, i, next)?),
+                Some(&(next, _)) if next > indent => items.push(block(lines, i, next, depth)?),
                 _ => items.push(Value::Null),
             }
         } else {
@@ -66,7 +72,7 @@ fn seq(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Valu
             let col = indent + (content.len() - rest.len());
             lines[*i] = (col, rest);
             if rest.contains(": ") || rest.ends_with(':') || is_item(rest) {
-                items.push(block(lines, i, col)?);
+                items.push(block(lines, i, col, depth)?);
             } else {
                 items.push(scalar(rest)?);
                 *i += 1;
@@ -76,7 +82,7 @@ fn seq(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Valu
     Some(Value::Sequence(items))
 }
 
-fn map(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Value> {
+fn map(lines: &mut [(usize, &str)], i: &mut usize, indent: usize, depth: usize) -> Option<Value> {
     let mut m = Mapping::new();
     while let Some(&(ind, content)) = lines.get(*i) {
         if ind < indent {
@@ -107,7 +113,7 @@ fn map(lines: &mut [(usize, &str)], i: &mut usize, indent: usize) -> Option<Valu
                     scalar(c)?
                 }
                 Some(&(next, c)) if next > indent || (next == indent && is_item(c)) => {
-                    block(lines, i, next)?
+                    block(lines, i, next, depth)?
                 }
                 _ => Value::Null,
             }
@@ -233,6 +239,7 @@ mod tests {
             "a: .inf",
             "a: {x: 1}",
             "- a\n  b",
+            &"- ".repeat(100_000),
         ] {
             assert!(parse(t).is_none(), "{t}");
             let _ = from_str(t);
