@@ -8,6 +8,15 @@
 
 mod bench;
 
+/// `println!` that returns the write error instead of panicking, so `kg info | head` ends
+/// quietly when the reader closes the pipe (see `main`).
+macro_rules! println {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($t)*)?
+    }};
+}
+
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -566,6 +575,15 @@ fn main() -> std::process::ExitCode {
         .init();
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        // the reader of our stdout went away (`kg info | head`): not a failure
+        Err(e)
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) =>
+        {
+            std::process::ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("kg: error: {e:#}");
             std::process::ExitCode::FAILURE
