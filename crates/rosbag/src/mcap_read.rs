@@ -769,8 +769,12 @@ fn summary_usable(s: &mcap::Summary, len: u64) -> bool {
     {
         return false;
     }
-    let counted: u64 = stats.channel_message_counts.values().sum();
-    if counted != stats.message_count {
+    // checked: a corrupt summary can hold counts that overflow (fuzz finding)
+    let counted = stats
+        .channel_message_counts
+        .values()
+        .try_fold(0u64, |a, &b| a.checked_add(b));
+    if counted != Some(stats.message_count) {
         return false;
     }
     s.chunk_indexes.iter().all(|c| {
@@ -1286,5 +1290,23 @@ mod tests {
         assert!(e.contains("string of 4294967295 bytes"), "{e}");
         assert!(validate_record(0x05, &[0; 22]).is_ok());
         assert!(validate_record(0x05, &[0; 21]).is_err());
+    }
+
+    /// Fuzz finding (mcap_read, 2026-12-14 evening): a summary whose per-channel message
+    /// counts overflow u64 when summed panicked in debug builds. The summary is now unusable
+    /// (checked sum) and the file is scanned instead; no panic on either read path.
+    #[test]
+    fn overflowing_summary_counts_do_not_panic() {
+        let bytes = include_bytes!("../fuzz/regressions/mcap_read_count_overflow_2ede7340.mcap");
+        if let Ok(bag) = crate::Bag::from_mcap_bytes("ovf.mcap", bytes.to_vec()) {
+            if let Ok(it) = bag.messages(&crate::Filter::all()) {
+                for m in it.take(10_000) {
+                    if m.is_err() {
+                        break;
+                    }
+                }
+            }
+            let _ = bag.for_each_raw(&crate::Filter::all(), |_| ControlFlow::Continue(()));
+        }
     }
 }

@@ -441,7 +441,7 @@ impl Bag {
         let mut add_topic = |t: TopicInfo, topics: &mut Vec<TopicInfo>| -> usize {
             if let Some(&i) = by_name.get(&t.name) {
                 let e = &mut topics[i];
-                e.message_count += t.message_count;
+                e.message_count = e.message_count.saturating_add(t.message_count);
                 if e.definition.is_none() {
                     e.definition = t.definition;
                 }
@@ -518,7 +518,7 @@ impl Bag {
                         start = start.min(s);
                         end = end.max(e);
                     }
-                    total += m.counts.values().sum::<u64>();
+                    total = m.counts.values().fold(total, |a, &b| a.saturating_add(b));
                 }
                 Storage::Sqlite(s) => {
                     if ros_distro.is_none() {
@@ -536,7 +536,7 @@ impl Bag {
                             start = start.min(lo);
                             end = end.max(hi);
                         }
-                        total += count;
+                        total = total.saturating_add(count);
                         let qos = parse_qos_profiles(&serde_yaml::Value::String(
                             t.offered_qos_profiles.clone(),
                         ))
