@@ -188,6 +188,7 @@ pub(crate) fn validate_record(op: u8, body: &[u8]) -> std::result::Result<(), St
         let len = u32::from_le_bytes(body[start..start + 4].try_into().unwrap_or([0; 4])) as usize;
         let map = &body[start + 4..start + 4 + len];
         let mut q = 0usize;
+        let mut strings = 0usize;
         while q < map.len() {
             if map.len() - q < 4 {
                 return Err(format!("map entry length cut off at map offset {q}"));
@@ -199,6 +200,14 @@ pub(crate) fn validate_record(op: u8, body: &[u8]) -> std::result::Result<(), St
                 ));
             }
             q += 4 + n;
+            strings += 1;
+        }
+        // a key without its value makes mcap read the value's length from past the map
+        // (fuzz finding: a 2.3 GB allocation)
+        if strings % 2 == 1 {
+            return Err(format!(
+                "map ends after a key without its value (map offset {q})"
+            ));
         }
     }
     Ok(())
@@ -1308,5 +1317,29 @@ mod tests {
             }
             let _ = bag.for_each_raw(&crate::Filter::all(), |_| ControlFlow::Continue(()));
         }
+    }
+
+    /// Fuzz finding (mcap_read, 2026-12-14 evening): a Channel metadata map ending after a key
+    /// made mcap read the value's length from past the map and reserve 2.3 GB. Rejected first.
+    #[test]
+    fn map_key_without_value_is_rejected_before_parsing() {
+        let bytes = include_bytes!("../fuzz/regressions/mcap_read_oom_map_key_3b7875a6.mcap");
+        if let Err(e) = crate::Bag::from_mcap_bytes("oom2.mcap", bytes.to_vec()) {
+            assert!(e.to_string().contains("oom2.mcap"), "{e}");
+        }
+        // Channel: id, schema id, topic "t", encoding "", map {"k"} (no value)
+        let mut body = vec![1, 0, 0, 0];
+        body.extend(1u32.to_le_bytes());
+        body.push(b't');
+        body.extend(0u32.to_le_bytes());
+        body.extend(5u32.to_le_bytes());
+        body.extend(1u32.to_le_bytes());
+        body.push(b'k');
+        let e = validate_record(0x04, &body).unwrap_err();
+        assert!(e.contains("without its value"), "{e}");
+        body.splice(13..17, 10u32.to_le_bytes());
+        body.extend(1u32.to_le_bytes());
+        body.push(b'v');
+        assert!(validate_record(0x04, &body).is_ok());
     }
 }
