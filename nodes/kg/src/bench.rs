@@ -116,6 +116,28 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let cold = t.elapsed();
     let (rss1, anon1, file1) = rss_kb();
     drop(kg);
+    // baseline for the cold load: the same file read sequentially from a dropped page cache
+    // (what the disk allows), then a cold load again right after, so both see the same disk
+    drop_cache(&a.kg).context("fadvise(DONTNEED)")?;
+    let t = Instant::now();
+    let plain_cold_bytes = {
+        use std::io::Read as _;
+        let mut f = std::fs::File::open(&a.kg)?;
+        let mut buf = vec![0u8; 1 << 20];
+        let mut n = 0usize;
+        loop {
+            let k = f.read(&mut buf)?;
+            if k == 0 {
+                break n;
+            }
+            n += k;
+        }
+    };
+    let plain_cold = t.elapsed();
+    drop_cache(&a.kg).context("fadvise(DONTNEED)")?;
+    let t = Instant::now();
+    drop(Kg::open(&a.kg)?);
+    let cold2 = t.elapsed();
     // warm: time the open only (the unmap of the previous map happens outside the timing)
     let mut t_warm = Vec::new();
     for _ in 0..a.load_reps.max(1) {
@@ -181,6 +203,17 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     row(format!(
         "| load, cold (page cache dropped with fadvise) | {:.1} ms | - | - | <= 200 ms |",
         cold.as_secs_f64() * 1e3
+    ));
+    row(format!(
+        "| - baseline: plain sequential read of the same file, cold ({:.1} MB, {:.2} GB/s: the disk) | {:.1} ms | | | |",
+        plain_cold_bytes as f64 / 1e6,
+        plain_cold_bytes as f64 / plain_cold.as_secs_f64() / 1e9,
+        plain_cold.as_secs_f64() * 1e3
+    ));
+    row(format!(
+        "| - load, cold, again right after the baseline ({:.2}x the plain read) | {:.1} ms | | | |",
+        cold2.as_secs_f64() / plain_cold.as_secs_f64(),
+        cold2.as_secs_f64() * 1e3
     ));
     row(format!(
         "| load, warm (median of {}) | {warm:.1} ms | - | - | <= 200 ms |",
