@@ -52,6 +52,7 @@ fn check_paths(bag: &Bag) {
     }
 }
 
+#[allow(clippy::result_large_err)] // the library's error, returned as is to compare its text
 fn read_all(path: &Path) -> Result<usize, Error> {
     let bag = Bag::open(path)?;
     check_paths(&bag);
