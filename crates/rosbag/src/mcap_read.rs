@@ -708,7 +708,28 @@ fn validate_summary(path: &Path, rd: &mut dyn ReadSeek, len: u64) -> Result<()> 
     if f[0] != 0x02 {
         return Ok(());
     }
+    // the footer's own length is fixed (summary_start, summary_offset_start, summary_crc): mcap's
+    // summary reader walks on past the summary section with whatever it declares, and a corrupt
+    // one led it into a Schema header with a 2.4 GB name (fuzz finding, d4bdf1ab)
+    let footer_len = u64::from_le_bytes(f[1..9].try_into().unwrap_or([0; 8]));
+    if footer_len != 20 {
+        return Err(mcap_err(
+            Place::mcap(path, footer_at, Some(0x02)),
+            format!("footer record declares {footer_len} bytes, not 20"),
+        ));
+    }
     let summary_start = u64::from_le_bytes(f[9..17].try_into().unwrap_or([0; 8]));
+    let summary_offset_start = u64::from_le_bytes(f[17..25].try_into().unwrap_or([0; 8]));
+    if summary_offset_start != 0
+        && (summary_offset_start < summary_start.max(8) || summary_offset_start > footer_at)
+    {
+        return Err(mcap_err(
+            Place::mcap(path, footer_at, Some(0x02)),
+            format!(
+                "footer summary_offset_start {summary_offset_start} outside the summary section"
+            ),
+        ));
+    }
     if summary_start == 0 {
         return Ok(());
     }
@@ -1317,6 +1338,28 @@ mod tests {
             }
             let _ = bag.for_each_raw(&crate::Filter::all(), |_| ControlFlow::Continue(()));
         }
+    }
+
+    /// Fuzz finding (mcap_read, 2026-12-14 evening, d4bdf1ab): a 373-byte file whose footer record
+    /// declares a bogus length made mcap's summary reader parse a Schema header with a 2.4 GB
+    /// name (out of memory under libFuzzer). The footer is checked first; the open falls back
+    /// to the streaming scan, which reports the broken chunk.
+    #[test]
+    fn footer_with_a_wrong_length_is_rejected_before_the_summary_reader() {
+        let bytes =
+            include_bytes!("../fuzz/regressions/open_mcap_read_oom_summary_schema_d4bdf1ab.mcap");
+        let p = Path::new("oom3.mcap");
+        let src = Source::Memory(bytes.to_vec().into());
+        let e = read_summary(p, &src).map(|_| ()).unwrap_err().to_string();
+        assert!(
+            e.contains("oom3.mcap") && e.contains("footer record declares") && e.contains("not 20"),
+            "{e}"
+        );
+        let e = crate::Bag::from_mcap_bytes("oom3.mcap", bytes.to_vec())
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("oom3.mcap"), "{e}");
     }
 
     /// Fuzz finding (mcap_read, 2026-12-14 evening): a Channel metadata map ending after a key
