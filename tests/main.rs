@@ -12,4 +12,5 @@ mod infer_minilm;
 mod kg_demo;
 mod kg_oracle;
 mod msgs_cdr;
+mod readme;
 mod support;
