@@ -54,20 +54,17 @@ fn check_paths(bag: &Bag) {
 
 #[allow(clippy::result_large_err)] // the library's error, returned as is to compare its text
 fn read_all(path: &Path) -> Result<usize, Error> {
-    let bag = Bag::open(path)?;
-    check_paths(&bag);
-    let mut n = 0;
-    for m in bag.messages(&Filter::all())? {
-        let m = m?;
-        bag.decode(&m)?;
-        n += 1;
-    }
-    Ok(n)
+    read_every_message(Bag::open(path)?)
 }
 
 #[allow(clippy::result_large_err)]
 fn read_all_bytes(bytes: Vec<u8>) -> Result<usize, Error> {
-    let bag = Bag::from_mcap_bytes("mem.mcap", bytes)?;
+    read_every_message(Bag::from_mcap_bytes("mem.mcap", bytes)?)
+}
+
+/// Both read paths agree (`check_paths`), then every message through the owning iterator, decoded.
+#[allow(clippy::result_large_err)]
+fn read_every_message(bag: Bag) -> Result<usize, Error> {
     check_paths(&bag);
     let mut n = 0;
     for m in bag.messages(&Filter::all())? {

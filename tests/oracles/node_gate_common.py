@@ -33,36 +33,8 @@ NONE, STOP, SLOWDOWN, LIMIT, APPROACH, FAULT = range(6)
 DIAG_OK, DIAG_WARN, DIAG_ERROR = b"\x00", b"\x01", b"\x02"
 
 
-@dataclasses.dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclasses.dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclasses.dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@dataclasses.dataclass
-class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@dataclasses.dataclass
-class CTwist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
-    linear: Vector3
-    angular: Vector3
+# The standard types as Cyclone structs are node_cyclone.py's (one declaration per type).
+from node_cyclone import Header, Point, Time, Twist as CTwist, Vector3  # noqa: E402,F401
 
 
 @dataclasses.dataclass
