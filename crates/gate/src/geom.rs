@@ -278,9 +278,12 @@ impl Polygon {
         if self.contains_point(p) {
             return 0.0;
         }
+        // One square root for the nearest edge (not a `hypot` per edge: this runs for every
+        // occupied cell near the footprint on every scan).
         self.edges()
-            .map(|(a, b)| distance_point_segment(p, a, b))
+            .map(|(a, b)| distance_sq_point_segment(p, a, b))
             .fold(f64::INFINITY, f64::min)
+            .sqrt()
     }
 }
 
@@ -312,6 +315,11 @@ fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
 
 /// Distance from `p` to the segment `a`–`b`, m.
 pub fn distance_point_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    distance_sq_point_segment(p, a, b).sqrt()
+}
+
+/// Squared distance from `p` to segment `a`–`b`.
+fn distance_sq_point_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let ab = b.sub(a);
     let l2 = ab.dot(ab);
     let t = if l2 > 0.0 {
@@ -319,7 +327,8 @@ pub fn distance_point_segment(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     } else {
         0.0
     };
-    p.sub(a.add(ab.scale(t))).norm()
+    let d = p.sub(a.add(ab.scale(t)));
+    d.dot(d)
 }
 
 /// A footprint or zone shape in the robot frame.

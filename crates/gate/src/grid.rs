@@ -28,11 +28,17 @@
 //! set of cells the beams cross; `tests::fast_free_set_matches_dense_sampling` checks it against
 //! sampling every beam at 1/100 cell on random scans, poses and resolutions.
 //!
-//! Beam directions come from rotating the previous one by the increment, re-anchored on `sin_cos`
-//! every 32 beams (error ~1e-15, so a hit cell can differ from the per-beam `sin_cos` result only
-//! for an end within ~1e-13 cell of a cell edge); the fixed point likewise only matters within
-//! 1e-6 cell of a cell corner. A laser outside the window (only with an absurd laser offset) now
-//! clears the in-window part of its beams; before, such beams cleared nothing.
+//! Beam directions in the laser frame are computed once per scan geometry (an exact `sin_cos` per
+//! beam) and rotated by the laser's yaw for each scan (error ~1e-16, so a hit cell can differ from
+//! a per-beam `sin_cos` of the summed angle only for an end within ~1e-14 cell of a cell edge); the
+//! fixed point likewise only matters within 1e-6 cell of a cell corner. A laser outside the window
+//! (only with an absurd laser offset) clears the in-window part of its beams.
+//!
+//! # Where the time goes (1080 beams, see BENCHMARKS.md)
+//! Per beam there is a fixed cost (its direction, the skip decision, one or two traversal set-ups
+//! with their mispredicted loop exits) and a small cost per cell walked. So the traversal is
+//! inlined, the first level's piece (under one cell) is marked without a loop, the skip windows
+//! come from one sparse table of minima, and hit cells fall out of the walk that ends at them.
 
 use crate::geom::{Pose2, Vec2};
 use crate::scan::Scan;
@@ -56,8 +62,6 @@ const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2 + FAN_EPS;
 const FAN_LEVELS: [f64; 2] = [1.0, 8.0];
 /// The fan polygon has a vertex every this many beams (fewer scanline edges).
 const FAN_STRIDE: usize = 4;
-/// Beams are re-anchored on an exact `sin_cos` this often (between, the direction is rotated).
-const RESYNC: usize = 32;
 
 /// Grid settings (a view of the gate parameters).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,16 +90,20 @@ pub struct ScanStats {
 /// Reused buffers of [`LocalGrid::update`]; not part of the grid's value (equal whatever they hold).
 #[derive(Debug, Clone, Default)]
 struct Scratch {
-    hits: Vec<(i64, i64)>,
+    /// Cell index of each hit inside the window.
+    hits: Vec<usize>,
+    /// Unit direction of each beam in the laser frame, exact `sin_cos` per beam, for the scan
+    /// geometry `dirs_key` (angle_min, angle_increment bits, beams): computed once per geometry.
+    dirs_laser: Vec<(f64, f64)>,
+    dirs_key: (u32, u32, usize),
     /// Unit direction of each beam (odometry frame).
     dirs: Vec<(f64, f64)>,
     /// Range in cells of each beam that clears (a hit in [range_min, range_max]), else -1.
     reach: Vec<f64>,
     /// Fan triangle radius (cells) between beams j and j+1, 0 when not both clear.
     tri: Vec<f64>,
-    /// Sliding-window minimum work arrays.
-    pre: Vec<f64>,
-    suf: Vec<f64>,
+    /// Sparse table of `tri` minima over power-of-two windows (rows of `tri.len()`).
+    table: Vec<f64>,
     /// Per beam and level ℓ (`FAN_LEVELS`): the fan covers every cell the beam crosses between
     /// `FAN_LEVELS[ℓ]` and this distance (cells); ≤ the level when it covers nothing.
     skip: Vec<[f64; FAN_LEVELS.len()]>,
@@ -242,39 +250,57 @@ impl LocalGrid {
         sc.hits.clear();
         sc.dirs.clear();
         sc.reach.clear();
-        let base = f64::from(scan.angle_min) + laser_in_odom.yaw;
         let inc = f64::from(scan.angle_increment);
-        let (inc_s, inc_c) = inc.sin_cos();
-        let (mut s, mut c) = (0.0f64, 1.0f64);
-        for (i, &r) in scan.ranges.iter().enumerate() {
-            if i % RESYNC == 0 {
-                (s, c) = (base + i as f64 * inc).sin_cos();
-            } else {
-                (s, c) = (s * inc_c + c * inc_s, c * inc_c - s * inc_s);
-            }
-            sc.dirs.push((c, s));
+        let key = (
+            scan.angle_min.to_bits(),
+            scan.angle_increment.to_bits(),
+            scan.ranges.len(),
+        );
+        if sc.dirs_key != key || sc.dirs_laser.len() != scan.ranges.len() {
+            let a0 = f64::from(scan.angle_min);
+            sc.dirs_laser.clear();
+            sc.dirs_laser.extend((0..scan.ranges.len()).map(|i| {
+                let (s, c) = (a0 + i as f64 * inc).sin_cos();
+                (c, s)
+            }));
+            sc.dirs_key = key;
+        }
+        // Rotating the laser-frame directions by the laser yaw: no per-beam trigonometry and no
+        // loop-carried recurrence.
+        let (ys, yc) = laser_in_odom.yaw.sin_cos();
+        // Three passes over the beams, each simple enough to vectorise: directions, the reach
+        // (cells) of each clearing beam, hit cells.
+        sc.dirs.extend(
+            sc.dirs_laser
+                .iter()
+                .map(|&(c0, s0)| (c0 * yc - s0 * ys, s0 * yc + c0 * ys)),
+        );
+        // A return is a finite range in (0, range_max]; it clears when ≥ range_min. NaN fails
+        // every comparison, so it is "no return" like ±inf.
+        sc.reach.extend(scan.ranges.iter().map(|&r| {
             let r = f64::from(r);
-            if !r.is_finite() || r <= 0.0 || r > range_max {
-                stats.no_return += 1;
-                sc.reach.push(-1.0);
-                continue;
-            }
-            let below = r < range_min;
-            if below && !self.cfg.block_below_range_min {
-                stats.no_return += 1;
-                sc.reach.push(-1.0);
-                continue;
-            }
-            let end = Vec2::new(start.x + r * c / res, start.y + r * s / res);
-            sc.hits.push((floor_i64(end.x), floor_i64(end.y)));
-            if below {
-                stats.below_range_min += 1;
-                sc.reach.push(-1.0);
+            if r > 0.0 && r >= range_min && r <= range_max {
+                r / res
             } else {
-                stats.hits += 1;
-                sc.reach.push(r / res);
+                -1.0
+            }
+        }));
+        // Hits of clearing beams are collected by the walks below (their end is the hit point).
+        stats.hits = sc.reach.iter().filter(|&&r| r >= 0.0).count();
+        if self.cfg.block_below_range_min {
+            for (&r, &(c, s)) in scan.ranges.iter().zip(&sc.dirs) {
+                let r = f64::from(r);
+                if r > 0.0 && r < range_min {
+                    let rc = r / res;
+                    let end = Vec2::new(start.x + rc * c, start.y + rc * s);
+                    if let Some(k) = self.index(floor_i64(end.x), floor_i64(end.y)) {
+                        sc.hits.push(k);
+                    }
+                    stats.below_range_min += 1;
+                }
             }
         }
+        stats.no_return = scan.ranges.len() - stats.hits - stats.below_range_min;
         if self.n <= MAX_FIXED_N {
             let fan = plan_fan(&mut sc, inc);
             // Pieces that start at the laser and end within the largest level stay inside the
@@ -288,6 +314,7 @@ impl LocalGrid {
             let start_fixed = to_fixed(start);
 
             let inside = |v: Vec2| v.x >= 0.0 && v.y >= 0.0 && v.x < nf && v.y < nf;
+            let start_inside = inside(start);
             let no_skip = [0.0; FAN_LEVELS.len()];
             for (k, (&reach, &(c, s))) in sc.reach.iter().zip(&sc.dirs).enumerate() {
                 if reach < 0.0 {
@@ -303,22 +330,35 @@ impl LocalGrid {
                             continue;
                         }
                         if a > done {
-                            if done == 0.0 && near_inside {
-                                dda_fixed(&mut self.cells, self.n, start_fixed, to_fixed(at(a)));
-                            } else {
+                            if !near_inside {
                                 trace_fixed(&mut self.cells, self.n, at(done), at(a));
+                            } else if done > 0.0 {
+                                let from = to_fixed(at(done));
+                                dda_fixed(&mut self.cells, self.n, from, to_fixed(at(a)));
+                            } else if a <= 1.0 {
+                                // The first level's piece is at most a cell long: no loop.
+                                dda_short(&mut self.cells, self.n, start_fixed, to_fixed(at(a)));
+                            } else {
+                                dda_fixed(&mut self.cells, self.n, start_fixed, to_fixed(at(a)));
                             }
                         }
                         done = b;
                     }
                 }
-                if done < reach {
-                    let (p, q) = (at(done), at(reach));
-                    if inside(p) && inside(q) {
-                        dda_fixed(&mut self.cells, self.n, to_fixed(p), to_fixed(q));
-                    } else {
-                        trace_fixed(&mut self.cells, self.n, p, q);
+                // The tail always exists (every skip ends before the hit) and ends at the hit.
+                let (p, q) = (at(done), at(reach));
+                // p lies between the laser and q: inside when both of them are.
+                if inside(q) && (start_inside || inside(p)) {
+                    let qf = to_fixed(q);
+                    // floor(q) from the fixed point (exact for q ≥ 0): the hit cell.
+                    sc.hits
+                        .push(((qf.1 >> FRAC_BITS) * self.n + (qf.0 >> FRAC_BITS)) as usize);
+                    dda_fixed(&mut self.cells, self.n, to_fixed(p), qf);
+                } else {
+                    if let Some(k) = self.index(floor_i64(q.x), floor_i64(q.y)) {
+                        sc.hits.push(k);
                     }
+                    trace_fixed(&mut self.cells, self.n, p, q);
                 }
             }
             if fan {
@@ -330,15 +370,18 @@ impl LocalGrid {
                 if reach >= 0.0 {
                     let (c, s) = sc.dirs[k];
                     let end = Vec2::new(start.x + reach * c, start.y + reach * s);
+                    if let Some(k) = self.index(floor_i64(end.x), floor_i64(end.y)) {
+                        sc.hits.push(k);
+                    }
                     self.trace_free_f64(start, end);
                 }
             }
         }
         let stamp = now.nanos();
-        for &(ix, iy) in &sc.hits {
-            if let Some(k) = self.index(ix, iy) {
-                self.cells[k] = OCCUPIED;
-                self.hit_ns[k] = stamp;
+        for &k in &sc.hits {
+            if let (Some(c), Some(t)) = (self.cells.get_mut(k), self.hit_ns.get_mut(k)) {
+                *c = OCCUPIED;
+                *t = stamp;
             }
         }
         self.scratch = sc;
@@ -494,6 +537,7 @@ fn clip_to_window(p: Vec2, q: Vec2, n: f64) -> Option<(Vec2, Vec2)> {
 
 /// Frees every cell that segment `p`–`q` (local cell units) passes through inside the window, both end
 /// cells included: exact integer Amanatides–Woo on the fixed-point (2⁻²⁰ cell) clipped segment.
+#[inline(always)]
 fn trace_fixed(cells: &mut [u8], n: i64, p: Vec2, q: Vec2) {
     let nf = n as f64;
     let inside = |v: Vec2| v.x >= 0.0 && v.y >= 0.0 && v.x < nf && v.y < nf;
@@ -515,7 +559,59 @@ fn to_fixed(v: Vec2) -> (i64, i64) {
     ((v.x * ONE as f64) as i64, (v.y * ONE as f64) as i64)
 }
 
+/// [`dda_fixed`] for a piece at most one cell long (at most three cells, one decision), with
+/// no loop: the same cells, without the mispredicted loop exit of a short walk.
+fn dda_short(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) {
+    if bx < ax && bx & (ONE - 1) == 0 {
+        bx += 1;
+    }
+    if by < ay && by & (ONE - 1) == 0 {
+        by += 1;
+    }
+    let (ix, iy) = (ax >> FRAC_BITS, ay >> FRAC_BITS);
+    let (ex, ey) = (bx >> FRAC_BITS, by >> FRAC_BITS);
+    let steps = (ex - ix).abs() + (ey - iy).abs();
+    if steps > 2 {
+        // Only from rounding at a cell corner.
+        dda_fixed(cells, n, (ax, ay), (bx, by));
+        return;
+    }
+    let (dx, dy) = (bx - ax, by - ay);
+    let (bxd, adx) = if dx >= 0 {
+        ((ix + 1) * ONE - ax, dx)
+    } else {
+        (ax - ix * ONE, -dx)
+    };
+    let (byd, ady) = if dy >= 0 {
+        ((iy + 1) * ONE - ay, dy)
+    } else {
+        (ay - iy * ONE, -dy)
+    };
+    // As in `dda_fixed`: an axis that does not move never takes the first step.
+    let take_x = if dx == 0 {
+        false
+    } else if dy == 0 {
+        true
+    } else {
+        bxd * ady - byd * adx <= 0
+    };
+    let first = iy * n + ix;
+    let second = if steps == 0 {
+        first
+    } else if take_x {
+        first + dx.signum()
+    } else {
+        first + dy.signum() * n
+    };
+    for k in [first, second, ey * n + ex] {
+        if let Some(c) = cells.get_mut(k as usize) {
+            *c = FREE;
+        }
+    }
+}
+
 /// The traversal proper, from fixed-point `a` to `b`, both in [0, n·ONE)².
+#[inline(always)]
 fn dda_fixed(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) {
     // An end exactly on a cell boundary while moving down: the boundary belongs to the cell above,
     // so the segment never crosses it; nudge the end inside so that no crossing ties at t = 1.
@@ -589,65 +685,70 @@ fn plan_fan(sc: &mut Scratch, inc: f64) -> bool {
     // Chord under one cell: every point of the triangle is within half a cell of one of its beams.
     let cap = (0.5 - FAN_EPS) / half.sin();
     sc.tri.clear();
-    sc.tri.extend(sc.reach.windows(2).map(|w| {
-        if w[0] >= 0.0 && w[1] >= 0.0 {
-            fmax(fmin(fmin(w[0], w[1]), cap) - FAN_EPS, 0.0)
-        } else {
-            0.0
-        }
-    }));
-    sc.skip.clear();
+    // A beam that does not clear has reach −1, which makes the radius 0 with no branch.
+    sc.tri.extend(
+        sc.reach
+            .windows(2)
+            .map(|w| fmax(fmin(fmin(w[0], w[1]), cap) - FAN_EPS, 0.0)),
+    );
+    // Not cleared: each level below writes its entry of every beam.
     sc.skip.resize(nb, [0.0; FAN_LEVELS.len()]);
     let g = FAN_STRIDE;
     let cos_block = (g as f64 * half).cos();
-    for (l, a) in FAN_LEVELS.into_iter().enumerate() {
+    // Window of each level: beam k = lo + w + 2g takes tri[lo .. lo + len].
+    let windows = FAN_LEVELS.map(|a| {
         let alpha = (HALF_DIAG / a).asin();
         let w = (alpha / inc).floor() as usize + 1;
-        let len = 2 * w + 4 * g;
+        (w + 2 * g, 2 * w + 4 * g)
+    });
+    let longest = windows.iter().map(|w| w.1).filter(|&l| l <= nt).max();
+    // Beams whose window does not fit in the scan skip nothing at that level.
+    for (l, &(first, len)) in windows.iter().enumerate() {
+        let (lo, hi) = if len > nt {
+            (nb, nb)
+        } else {
+            (first, first + nt + 1 - len)
+        };
+        let (head, rest) = sc.skip.split_at_mut(lo);
+        for skip in head.iter_mut().chain(&mut rest[hi - lo..]) {
+            skip[l] = 0.0;
+        }
+    }
+    let Some(longest) = longest else {
+        return true;
+    };
+    // Sparse table: row p holds the minimum of tri over [i, i + 2^p) (rows built vectorised, one
+    // pass each); any window is then the minimum of two overlapping power-of-two windows.
+    let rows = (usize::BITS - longest.leading_zeros()) as usize; // floor(log2(longest)) + 1
+    // Not cleared: every entry read below is written first in this scan.
+    sc.table.resize(rows * nt, 0.0);
+    sc.table[..nt].copy_from_slice(&sc.tri);
+    for p in 1..rows {
+        let h = 1usize << (p - 1);
+        let (done, rest) = sc.table.split_at_mut(p * nt);
+        let prev = &done[(p - 1) * nt..];
+        let valid = nt + 1 - 2 * h;
+        for ((out, &x), &y) in rest[..valid].iter_mut().zip(&prev[..valid]).zip(&prev[h..]) {
+            *out = fmin(x, y);
+        }
+    }
+    for (l, &(first, len)) in windows.iter().enumerate() {
         if len > nt {
             continue;
         }
-        sliding_min(&sc.tri, len, &mut sc.pre, &mut sc.suf);
-        // Beam k = lo + w + 2g takes the window tri[lo .. lo + len].
-        let first = w + 2 * g;
+        let p = (usize::BITS - 1 - len.leading_zeros()) as usize;
+        let row = &sc.table[p * nt..(p + 1) * nt];
         let count = nt + 1 - len;
-        for ((skip, &suf), &pre) in sc.skip[first..first + count]
+        let off = len - (1 << p);
+        for ((skip, &x), &y) in sc.skip[first..first + count]
             .iter_mut()
-            .zip(&sc.suf[..count])
-            .zip(&sc.pre[len - 1..len - 1 + count])
+            .zip(&row[..count])
+            .zip(&row[off..off + count])
         {
-            skip[l] = fmin(suf, pre) * cos_block - HALF_DIAG - FAN_EPS;
+            skip[l] = fmin(x, y) * cos_block - HALF_DIAG - FAN_EPS;
         }
     }
     true
-}
-
-/// Block prefix (`pre`) and suffix (`suf`) minima of `v` for blocks of `len`: the minimum over
-/// `v[i..i + len]` is `min(suf[i], pre[i + len - 1])`.
-fn sliding_min(v: &[f64], len: usize, pre: &mut Vec<f64>, suf: &mut Vec<f64>) {
-    pre.clear();
-    pre.resize(v.len(), 0.0);
-    suf.clear();
-    suf.resize(v.len(), 0.0);
-    // Running minima kept in registers, the forward and backward chains interleaved (independent,
-    // so they overlap in the pipeline).
-    for ((block, pre), suf) in v
-        .chunks(len)
-        .zip(pre.chunks_mut(len))
-        .zip(suf.chunks_mut(len))
-    {
-        let (mut mf, mut mb) = (f64::INFINITY, f64::INFINITY);
-        for ((x, p), (y, q)) in block
-            .iter()
-            .zip(pre.iter_mut())
-            .zip(block.iter().rev().zip(suf.iter_mut().rev()))
-        {
-            mf = fmin(mf, *x);
-            *p = mf;
-            mb = fmin(mb, *y);
-            *q = mb;
-        }
-    }
 }
 
 /// Frees the cells whose centres lie inside the star polygon laser → V_0 → V_1 → … → laser (one
@@ -710,19 +811,56 @@ fn fill_fan(cells: &mut [u8], n: i64, l: Vec2, sc: &mut Scratch) {
         }
         let row = r as usize * nu;
         let (lo, hi) = (lo as usize, hi as usize);
-        let mut inside = 0u8;
-        let cells_row = &mut cells[row + lo..row + nu];
-        let toggles_row = &mut sc.toggles[row + lo..row + nu];
-        for (x, (cell, t)) in cells_row.iter_mut().zip(toggles_row.iter_mut()).enumerate() {
+        // Cells lo..=hi, eight at a time: the parity of the toggles up to each cell is a prefix
+        // XOR of bytes (0 or 1), `inside` carries it between words.
+        let cells_row = &mut cells[row + lo..=row + hi];
+        let toggles_row = &mut sc.toggles[row + lo..=row + hi];
+        let mut inside = 0u64;
+        let mut cell_words = cells_row.chunks_exact_mut(8);
+        let mut toggle_words = toggles_row.chunks_exact_mut(8);
+        for (c8, t8) in cell_words.by_ref().zip(toggle_words.by_ref()) {
+            let t = u64::from_le_bytes(word(t8));
+            let mut p = t ^ (t << 8);
+            p ^= p << 16;
+            p ^= p << 32;
+            p ^= inside * BYTES_01;
+            inside = p >> 56;
+            // Bytes are 0 or 1: × 0xFF makes a byte mask without carries.
+            let mask = p * 0xFF;
+            let c = u64::from_le_bytes(word(c8));
+            c8.copy_from_slice(&((c & !mask) | (FREE_WORD & mask)).to_le_bytes());
+            t8.fill(0);
+        }
+        let mut inside = inside as u8;
+        for (cell, t) in cell_words
+            .into_remainder()
+            .iter_mut()
+            .zip(toggle_words.into_remainder())
+        {
             inside ^= *t;
             *t = 0;
             if inside != 0 {
                 *cell = FREE;
-            } else if lo + x >= hi {
-                break;
             }
         }
+        // An odd count of toggles: a crossing right of the window was dropped; the rest of the
+        // row is inside.
+        if inside != 0 {
+            cells[row + hi + 1..row + nu].fill(FREE);
+        }
     }
+}
+
+/// Every byte 1.
+const BYTES_01: u64 = u64::from_ne_bytes([1; 8]);
+/// Every byte `FREE`.
+const FREE_WORD: u64 = u64::from_ne_bytes([FREE; 8]);
+
+/// An 8-byte chunk as an array (chunks from `chunks_exact(8)` always are).
+fn word(chunk: &[u8]) -> [u8; 8] {
+    let mut w = [0u8; 8];
+    w.copy_from_slice(chunk);
+    w
 }
 
 #[cfg(test)]
@@ -1022,14 +1160,81 @@ mod tests {
     }
 
     #[test]
-    fn sliding_min_matches_brute_force() {
-        let v: Vec<f64> = (0..97).map(|i| ((i * 37 % 23) as f64).sin()).collect();
-        let (mut pre, mut suf) = (Vec::new(), Vec::new());
-        for len in [1, 2, 5, 16, 97] {
-            sliding_min(&v, len, &mut pre, &mut suf);
-            for i in 0..=(v.len() - len) {
-                let want = v[i..i + len].iter().copied().fold(f64::INFINITY, f64::min);
-                assert_eq!(suf[i].min(pre[i + len - 1]), want, "len {len} at {i}");
+    fn short_piece_marks_what_the_traversal_marks() {
+        // Every piece under one cell from random fixed-point starts, including starts and ends
+        // on cell edges and corners (the tie rules): the same cells as the looping traversal.
+        let n = 6i64;
+        let mut lcg = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move |m: i64| {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((lcg >> 17) % m as u64) as i64
+        };
+        let snap = |v: i64, r: i64| match r % 4 {
+            0 => v & !(ONE - 1), // on a cell edge
+            1 => (v & !(ONE - 1)) + ONE - 1,
+            _ => v,
+        };
+        for case in 0..200_000 {
+            let a = (
+                snap(2 * ONE + rnd(2 * ONE), case),
+                snap(2 * ONE + rnd(2 * ONE), case / 4),
+            );
+            let b = (
+                snap(a.0 + rnd(2 * ONE + 1) - ONE, case / 16),
+                snap(a.1 + rnd(2 * ONE + 1) - ONE, case / 64),
+            );
+            let mut want = vec![UNKNOWN; (n * n) as usize];
+            let mut got = want.clone();
+            dda_fixed(&mut want, n, a, b);
+            dda_short(&mut got, n, a, b);
+            assert_eq!(got, want, "piece {a:?} -> {b:?}");
+        }
+    }
+
+    #[test]
+    fn skip_windows_match_brute_force_minima() {
+        // plan_fan's sparse-table window minima against a direct minimum over each window.
+        for (nb, inc) in [
+            (1080usize, 0.0034f64),
+            (720, 0.0051),
+            (97, 0.02),
+            (40, 0.09),
+        ] {
+            let mut sc = Scratch::default();
+            // Distinct random radii (every window has one minimum, often at its edge) and some
+            // beams that do not clear.
+            let mut lcg = nb as u64 | 1;
+            sc.reach = (0..nb)
+                .map(|_| {
+                    lcg = lcg
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    let u = (lcg >> 11) as f64 / (1u64 << 53) as f64;
+                    if u < 0.03 { -1.0 } else { 1.0 + 200.0 * u }
+                })
+                .collect();
+            assert!(plan_fan(&mut sc, inc));
+            let nt = nb - 1;
+            let g = FAN_STRIDE;
+            let cos_block = (g as f64 * inc / 2.0).cos();
+            for (l, a) in FAN_LEVELS.into_iter().enumerate() {
+                let w = ((HALF_DIAG / a).asin() / inc).floor() as usize + 1;
+                let (first, len) = (w + 2 * g, 2 * w + 4 * g);
+                for k in 0..nb {
+                    let want = if len <= nt && k >= first && k - first + len <= nt {
+                        let lo = k - first;
+                        let m = sc.tri[lo..lo + len]
+                            .iter()
+                            .copied()
+                            .fold(f64::INFINITY, f64::min);
+                        m * cos_block - HALF_DIAG - FAN_EPS
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(sc.skip[k][l], want, "{nb} beams, level {a}, beam {k}");
+                }
             }
         }
     }
