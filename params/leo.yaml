@@ -17,7 +17,7 @@ collision_gate:
     source_timeout: 0.8                 # s; stale scan -> zero (Leo's shipped collision_monitor value)
     cmd_vel_timeout: 0.5                # s; stale command -> zero
     teleop_timeout: 0.5                 # s
-    navigator_timeout: 1.0              # s; silent navigator -> zero
+    navigator_timeout: 0.5              # s; silent navigator -> zero (<= cmd_vel_timeout)
     require_navigator: false
     # Leo rectangle 0.704 x 0.540 m centred on base_footprint, [x1, y1, x2, y2, ...]
     footprint: [0.352, 0.27, -0.352, 0.27, -0.352, -0.27, 0.352, -0.27]

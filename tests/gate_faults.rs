@@ -164,6 +164,49 @@ fn gate_fault_stale_command_then_recovery() {
 }
 
 #[test]
+fn gate_fault_silent_navigator_hands_nothing_over_to_cmd_vel_nav() {
+    // The navigator drives (0.2 m/s intents) while Nav2 also publishes /cmd_vel_nav (0.1 m/s). The
+    // navigator stops everything at 1.0 s. With the default timeouts (navigator_timeout ≤
+    // cmd_vel_timeout) its last intent and its silence expire together: /cmd_vel_nav never
+    // passes in between, and zero follows within the timeout plus one control period.
+    let mut gate = CollisionGate::new(params()).expect("valid");
+    let p = gate.params().clone();
+    assert!(p.navigator_timeout <= p.cmd_vel_timeout);
+    let mut log = Vec::new();
+    for k in 0..=60 {
+        let now = k as f64 * PERIOD;
+        let mut inputs = vec![];
+        if k % 2 == 0 {
+            inputs.push(GateInput::Scan(clear_scan()));
+            inputs.push(command(CommandSource::CmdVelIn, 0.1));
+            if now < 1.0 - 1e-9 {
+                inputs.push(command(CommandSource::Navigator, 0.2));
+            }
+        }
+        inputs.push(GateInput::Tick);
+        for i in inputs {
+            let out = gate.handle(t(now), i);
+            if let (Some(v), Some(s)) = (out.cmd_vel, out.state) {
+                log.push((now, v, s.reason));
+            }
+        }
+    }
+    let last_intent = 0.9;
+    assert!(
+        log.iter()
+            .filter(|(now, ..)| *now > 0.2)
+            .all(|(_, v, _)| v.linear != 0.1),
+        "/cmd_vel_nav passed while the navigator was driving or silent"
+    );
+    let (at, reason) = zero_from(&log, last_intent + p.navigator_timeout, 3.0);
+    assert_eq!(reason, GateReason::NavigatorSilent);
+    assert!(
+        at <= last_intent + p.navigator_timeout + p.control_period + 1e-9,
+        "zero at {at}"
+    );
+}
+
+#[test]
 fn gate_fault_silent_and_dead_navigator() {
     // Nav2 commands keep arriving; the navigator's heartbeat stops at 1.0 s and resumes at 2.5 s.
     let mut gate = CollisionGate::new(params()).expect("valid");

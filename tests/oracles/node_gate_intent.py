@@ -23,7 +23,7 @@ import time
 sys.path.insert(0, os.path.dirname(__file__))
 from node_gate_common import FAULT, Watch, first_after, fmt, is_zero  # noqa: E402
 
-NAV_TIMEOUT, CONTROL_PERIOD = 1.0, 0.05
+NAV_TIMEOUT, CONTROL_PERIOD = 0.5, 0.05  # params/leo.yaml
 SLACK = 0.05  # the oracle's own scheduling (Python, rclpy spin loop) on a loaded host
 NAV_CMD = (0.08, 0.0)
 

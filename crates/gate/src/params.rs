@@ -262,8 +262,10 @@ gate_params! {
     cmd_vel_timeout: f64 = 0.5,
     /// s, teleop keeps priority for this long after its last message (> 0).
     teleop_timeout: f64 = 0.5,
-    /// s, a navigator with no heartbeat or intent for this long is silent: its commands stop (> 0).
-    navigator_timeout: f64 = 1.0,
+    /// s, a navigator with no heartbeat or intent for this long is silent: every non-teleop command
+    /// stops (> 0). At most `cmd_vel_timeout`: longer, and `cmd_vel_in_topic` takes over for the
+    /// difference after a silent navigator's last intent before the silence is judged.
+    navigator_timeout: f64 = 0.5,
     /// Stop non-teleop commands until the navigator has been seen alive.
     require_navigator: bool = false,
     /// m, footprint polygon `[x1, y1, x2, y2, ...]` in `base_frame_id` (Leo 0.704 × 0.540 m).
@@ -500,6 +502,14 @@ impl GateParams {
             }
         }
         self.compiled_zones()?;
+        if self.navigator_timeout > self.cmd_vel_timeout {
+            tracing::warn!(
+                navigator_timeout = self.navigator_timeout,
+                cmd_vel_timeout = self.cmd_vel_timeout,
+                "navigator_timeout is above cmd_vel_timeout: after a silent navigator's last intent \
+                 goes stale, cmd_vel_in_topic commands pass (gated) until navigator_timeout"
+            );
+        }
         if self.footprint_padding < self.grid_resolution * std::f64::consts::FRAC_1_SQRT_2 {
             tracing::warn!(
                 footprint_padding = self.footprint_padding,
