@@ -146,6 +146,35 @@ fn gate_params(store: &ParamStore) -> Result<GateParams, ParamError> {
     Ok(p)
 }
 
+/// Parameters for a replay from ROS 2 arguments (`--ros-args [--params-file P] [-p k:=v]
+/// [-r from:=to]`), read as the live node reads them (node name `__node`, default
+/// `collision_gate`); `-r` rules rename the topic parameters as they would rename the live
+/// node's topics.
+pub fn params_from_ros_args(args: &RosArgs) -> Result<GateParams, ParamError> {
+    let node = args.node_name(NODE_NAME);
+    let ns = args.namespace(NODE_NAME, "/");
+    let fqn = ste_node::args::expand(&ns, &node, "~");
+    let store = ParamStore::load_open(live_param_decls(), args, &fqn)?;
+    let mut p = gate_params(&store)?;
+    for topic in [
+        &mut p.scan_topic,
+        &mut p.odom_topic,
+        &mut p.cmd_vel_in_topic,
+        &mut p.teleop_topic,
+        &mut p.cmd_vel_out_topic,
+        &mut p.state_topic,
+        &mut p.grid_topic,
+        &mut p.diagnostics_topic,
+    ] {
+        // Only a matching rule changes the name (as written, it also names the topic in states).
+        let remapped = args.remap_topic(&node, &ns, topic);
+        if remapped != ste_node::args::expand(&ns, &node, topic) {
+            *topic = remapped;
+        }
+    }
+    Ok(p)
+}
+
 /// Run the gate live until SIGINT/SIGTERM.
 pub fn run(args: RosArgs) -> anyhow::Result<()> {
     let shutdown = Shutdown::install().context("installing SIGINT/SIGTERM handlers")?;

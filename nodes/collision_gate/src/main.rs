@@ -2,8 +2,8 @@
 //!
 //! - `collision_gate --ros-args [--params-file P] [-p k:=v] [-r a:=b]`: live on DDS (wired by the
 //!   node runtime, `ste-node`: see `live.rs`).
-//! - `collision_gate replay --input IN.mcap --output OUT.mcap [--params-file P]`: the same core over a
-//!   bag in bag time.
+//! - `collision_gate replay --input IN.mcap --output OUT.mcap [--params-file P] [--ros-args ...]`:
+//!   the same core over a bag in bag time.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -37,6 +37,14 @@ enum Command {
         /// ROS 2 params file with a `collision_gate: ros__parameters:` block.
         #[arg(long)]
         params_file: Option<PathBuf>,
+        /// ROS 2 arguments read as the live node reads them, after `--params-file`:
+        /// `--ros-args [--params-file P] [-p key:=value] [-r from:=to]` (`-r` renames topics).
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "--ros-args ..."
+        )]
+        ros_args: Vec<String>,
     },
 }
 
@@ -46,11 +54,26 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             input,
             output,
             params_file,
+            ros_args,
         }) => {
-            let params = match &params_file {
-                Some(p) => collision_gate::params_file::load_params(p)
-                    .with_context(|| format!("loading {}", p.display()))?,
-                None => ste_gate::GateParams::default(),
+            let params = if ros_args.is_empty() {
+                match &params_file {
+                    Some(p) => collision_gate::params_file::load_params(p)
+                        .with_context(|| format!("loading {}", p.display()))?,
+                    None => ste_gate::GateParams::default(),
+                }
+            } else {
+                let mut args = ste_node::RosArgs::parse(ros_args).context("parsing --ros-args")?;
+                if let Some(unexpected) = args.program.first() {
+                    anyhow::bail!(
+                        "unexpected argument `{unexpected}` (ROS arguments follow `--ros-args`)"
+                    );
+                }
+                if let Some(p) = params_file {
+                    args.params_files.insert(0, p);
+                }
+                collision_gate::live::params_from_ros_args(&args)
+                    .context("collision_gate parameters")?
             };
             let summary = collision_gate::replay::replay(&input, &output, params)
                 .with_context(|| format!("replaying {}", input.display()))?;

@@ -368,3 +368,98 @@ fn replay_binary_rejects_bad_params_and_inputs() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("missing.mcap"));
 }
+
+fn run_replay(input: &Path, output: &Path, extra: &[&str]) -> std::process::Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    Command::new(env!("CARGO_BIN_EXE_collision_gate"))
+        .args(["replay", "--input"])
+        .arg(input)
+        .arg("--output")
+        .arg(output)
+        .arg("--params-file")
+        .arg(root.join("params/leo.yaml"))
+        .args(extra)
+        .output()
+        .expect("run")
+}
+
+/// `collision_gate replay ... --ros-args -p k:=v -r from:=to` reads parameters as the live node
+/// does: `-p` overrides the params file, `-r` renames the topic parameters, a bad value is named,
+/// and an empty `--ros-args` changes nothing (same bytes). On the bundled office bag.
+#[test]
+fn replay_binary_takes_ros_args_like_the_live_node() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let input = root.join("bags/office/office.mcap");
+    let dir = tempfile::tempdir().expect("tempdir");
+    // -p: a lower speed limit is applied to every gated command, and reached.
+    let out = dir.path().join("slow.mcap");
+    let run = run_replay(
+        &input,
+        &out,
+        &["--ros-args", "-p", "max_velocity:=[0.1, 0.0, 0.4]"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bag = Bag::open(&out).expect("open");
+    let mut at_limit = 0;
+    for m in bag
+        .messages(&Filter::topics(["/cmd_vel"]))
+        .expect("messages")
+    {
+        let tw: Twist = bag.decode_typed(&m.expect("message")).expect("twist");
+        assert!(
+            tw.linear.x <= 0.1 + 1e-12,
+            "-p max_velocity ignored: {tw:?}"
+        );
+        at_limit += usize::from((tw.linear.x - 0.1).abs() < 1e-12);
+    }
+    assert!(
+        at_limit > 10,
+        "the 0.1 m/s limit is never reached ({at_limit})"
+    );
+
+    // -r: the scan topic parameter is renamed; this bag has no such topic, and the error says so.
+    let run = run_replay(
+        &input,
+        &dir.path().join("r.mcap"),
+        &["--ros-args", "-r", "scan:=/base_scan"],
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(err.contains("`/base_scan` (scan_topic)"), "{err}");
+
+    // A bad -p value is named with its origin.
+    let run = run_replay(
+        &input,
+        &dir.path().join("bad.mcap"),
+        &["--ros-args", "-p", "footprint_padding:=-1.0"],
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(
+        err.contains("footprint_padding") && err.contains("-p"),
+        "{err}"
+    );
+
+    // Nothing after --ros-args: the same bytes as without it (same file name, two directories).
+    let mut outputs = Vec::new();
+    for (k, extra) in [&[][..], &["--ros-args"][..]].into_iter().enumerate() {
+        let run_dir = dir.path().join(format!("same{k}"));
+        std::fs::create_dir_all(&run_dir).expect("mkdir");
+        let out = run_dir.join("out.mcap");
+        let run = run_replay(&input, &out, extra);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        outputs.push(std::fs::read(&out).expect("read"));
+    }
+    assert_eq!(
+        outputs[0], outputs[1],
+        "an empty --ros-args changed the output"
+    );
+}
