@@ -8,7 +8,8 @@ collision_gate:
     cmd_vel_in_topic: "cmd_vel_nav"     # Nav2 / local controller commands (Twist)
     teleop_topic: "cmd_vel_teleop"      # a person's commands; priority while fresh
     cmd_vel_out_topic: "cmd_vel"        # the Leo base subscribes plain Twist
-    enable_stamped_cmd_vel: false       # true: TwistStamped
+    enable_stamped_cmd_vel: false       # true: TwistStamped in (cmd_vel_in_topic) and out
+    enable_stamped_teleop: false        # true: TwistStamped on teleop_topic
     state_topic: "collision_gate/state"
     grid_topic: "collision_gate/grid"
     diagnostics_topic: "diagnostics"

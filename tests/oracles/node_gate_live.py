@@ -1,8 +1,11 @@
 """rclpy oracle for `collision_gate --ros-args ...` live on DDS (run inside a network namespace).
 
-usage: node_gate_live.py GATE_BINARY PARAMS_FILE
+usage: node_gate_live.py GATE_BINARY PARAMS_FILE [stamped]
 A clear scan and a forward command: the gate passes a non-zero /cmd_vel. An obstacle 0.05 m in
 front of the laser: /cmd_vel goes to zero. SIGTERM: the last /cmd_vel is zero and the exit status 0.
+With `stamped`, the gate runs with `-p enable_stamped_cmd_vel:=true` and both /cmd_vel_nav and
+/cmd_vel are geometry_msgs/TwistStamped (Nav2 Jazzy's collision_monitor convention); the output's
+header says base_footprint.
 """
 import math
 import os
@@ -12,7 +15,7 @@ import sys
 import time
 
 import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
@@ -33,17 +36,28 @@ def scan(near):
 
 def main():
     gate, params = sys.argv[1], sys.argv[2]
+    stamped = sys.argv[3:] == ["stamped"]
+    kind = TwistStamped if stamped else Twist
     rclpy.init(args=["oracle"])
     node = rclpy.create_node("gate_oracle")
     rel = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     scan_pub = node.create_publisher(LaserScan, "/scan", qos_profile_sensor_data)
-    cmd_pub = node.create_publisher(Twist, "/cmd_vel_nav", rel)
-    out = []
-    node.create_subscription(Twist, "/cmd_vel", out.append, rel)
-    p = subprocess.Popen([gate, "--ros-args", "--params-file", params], stderr=sys.stderr)
+    cmd_pub = node.create_publisher(kind, "/cmd_vel_nav", rel)
+    out, frames = [], set()
+
+    def on_cmd(m):
+        if stamped:
+            frames.add(m.header.frame_id)
+            m = m.twist
+        out.append(m)
+
+    node.create_subscription(kind, "/cmd_vel", on_cmd, rel)
+    extra = ["-p", "enable_stamped_cmd_vel:=true"] if stamped else []
+    p = subprocess.Popen([gate, "--ros-args", "--params-file", params] + extra, stderr=sys.stderr)
     try:
-        cmd = Twist()
-        cmd.linear.x, cmd.angular.z = 0.2, 0.1
+        cmd = kind()
+        tw = cmd.twist if stamped else cmd
+        tw.linear.x, tw.angular.z = 0.2, 0.1
 
         def drive(near, secs, stop_when):
             end = time.time() + secs
@@ -76,6 +90,9 @@ def main():
         assert p.poll() == 0, f"gate exit status {p.poll()}"
         assert out[-1].linear.x == 0.0 and out[-1].angular.z == 0.0, f"last command not zero: {out[-1]}"
         print("ok shutdown zero", flush=True)
+        if stamped:
+            assert frames == {"base_footprint"}, f"TwistStamped frames {frames}"
+            print("ok stamped in and out", flush=True)
     finally:
         if p.poll() is None:
             p.kill()

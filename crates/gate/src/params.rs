@@ -238,14 +238,19 @@ gate_params! {
     scan_topic: String = "scan".into(),
     /// nav_msgs/Odometry topic for motion compensation.
     odom_topic: String = "odom".into(),
-    /// Command input from Nav2 / the local controller (Twist).
+    /// Command input from Nav2 / the local controller (Twist, or TwistStamped with
+    /// `enable_stamped_cmd_vel`).
     cmd_vel_in_topic: String = "cmd_vel_nav".into(),
-    /// Teleop command input (Twist); has priority while fresh.
+    /// Teleop command input (Twist, or TwistStamped with `enable_stamped_teleop`); has priority
+    /// while fresh.
     teleop_topic: String = "cmd_vel_teleop".into(),
     /// Gated output, the only writer of it.
     cmd_vel_out_topic: String = "cmd_vel".into(),
-    /// Publish TwistStamped instead of Twist (the Leo base takes Twist).
+    /// TwistStamped instead of Twist on `cmd_vel_in_topic` and `cmd_vel_out_topic`, as in Nav2's
+    /// collision_monitor (Jazzy); the Leo (Humble) base takes Twist.
     enable_stamped_cmd_vel: bool = false,
+    /// TwistStamped instead of Twist on `teleop_topic` (teleop_twist_keyboard's `stamped`).
+    enable_stamped_teleop: bool = false,
     /// `ste_vln_msgs/GateState` output.
     state_topic: String = "collision_gate/state".into(),
     /// nav_msgs/OccupancyGrid output (low rate).

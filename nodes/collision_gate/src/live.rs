@@ -193,17 +193,31 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
     driver.subscribe(odom, |m| {
         Some(GateInput::Odometry(convert::pose_from_odometry(&m)))
     });
-    for (topic, source) in [
-        (&params.cmd_vel_in_topic, ste_gate::CommandSource::CmdVelIn),
-        (&params.teleop_topic, ste_gate::CommandSource::Teleop),
+    for (topic, source, stamped) in [
+        (
+            &params.cmd_vel_in_topic,
+            ste_gate::CommandSource::CmdVelIn,
+            params.enable_stamped_cmd_vel,
+        ),
+        (
+            &params.teleop_topic,
+            ste_gate::CommandSource::Teleop,
+            params.enable_stamped_teleop,
+        ),
     ] {
-        let sub = node.subscription::<Twist>(topic, QosPreset::Commands)?;
-        driver.subscribe(sub, move |m| {
+        let command = move |t: &Twist| {
             Some(GateInput::Command {
                 source,
-                velocity: convert::velocity_from_twist(&m),
+                velocity: convert::velocity_from_twist(t),
             })
-        });
+        };
+        if stamped {
+            let sub = node.subscription::<TwistStamped>(topic, QosPreset::Commands)?;
+            driver.subscribe(sub, move |m| command(&m.twist));
+        } else {
+            let sub = node.subscription::<Twist>(topic, QosPreset::Commands)?;
+            driver.subscribe(sub, move |m| command(&m));
+        }
     }
     if params.use_tf_static {
         let tf = node.subscription::<TFMessage>("/tf_static", QosPreset::Latched)?;

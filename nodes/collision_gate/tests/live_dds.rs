@@ -80,6 +80,24 @@ fn live_gate_passes_stops_and_zeroes_on_sigterm() {
     }
 }
 
+/// `enable_stamped_cmd_vel` (Nav2 Jazzy): TwistStamped in on /cmd_vel_nav and out on /cmd_vel.
+#[test]
+fn live_gate_stamped_in_and_out() {
+    let stamped = PathBuf::from("stamped");
+    let Some(out) = run_oracle("node_gate_live.py", &[gate(), leo(), stamped]) else {
+        return;
+    };
+    for k in [
+        "ok pass",
+        "ok stop",
+        "ok shutdown zero",
+        "ok stamped in and out",
+        "PASS",
+    ] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}
+
 /// Issue 4's DDS check: rclpy publishes /scan best effort at 10 Hz and /cmd_vel_nav, reads
 /// /cmd_vel: an obstacle appearing ahead (outside the footprint, inside the braking distance) stops
 /// forward motion within one scan period; /collision_gate/state and /diagnostics say why; a stale
