@@ -559,15 +559,23 @@ fn to_fixed(v: Vec2) -> (i64, i64) {
     ((v.x * ONE as f64) as i64, (v.y * ONE as f64) as i64)
 }
 
-/// [`dda_fixed`] for a piece at most one cell long (at most three cells, one decision), with
-/// no loop: the same cells, without the mispredicted loop exit of a short walk.
-fn dda_short(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) {
+/// An end exactly on a cell boundary while moving down: the boundary belongs to the cell above, so
+/// the segment never crosses it; the end is nudged inside so that no crossing ties at t = 1.
+#[inline(always)]
+fn nudge_end((ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) -> (i64, i64) {
     if bx < ax && bx & (ONE - 1) == 0 {
         bx += 1;
     }
     if by < ay && by & (ONE - 1) == 0 {
         by += 1;
     }
+    (bx, by)
+}
+
+/// [`dda_fixed`] for a piece at most one cell long (at most three cells, one decision), with
+/// no loop: the same cells, without the mispredicted loop exit of a short walk.
+fn dda_short(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), b: (i64, i64)) {
+    let (bx, by) = nudge_end((ax, ay), b);
     let (ix, iy) = (ax >> FRAC_BITS, ay >> FRAC_BITS);
     let (ex, ey) = (bx >> FRAC_BITS, by >> FRAC_BITS);
     let steps = (ex - ix).abs() + (ey - iy).abs();
@@ -612,15 +620,8 @@ fn dda_short(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (
 
 /// The traversal proper, from fixed-point `a` to `b`, both in [0, n·ONE)².
 #[inline(always)]
-fn dda_fixed(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), (mut bx, mut by): (i64, i64)) {
-    // An end exactly on a cell boundary while moving down: the boundary belongs to the cell above,
-    // so the segment never crosses it; nudge the end inside so that no crossing ties at t = 1.
-    if bx < ax && bx & (ONE - 1) == 0 {
-        bx += 1;
-    }
-    if by < ay && by & (ONE - 1) == 0 {
-        by += 1;
-    }
+fn dda_fixed(cells: &mut [u8], n: i64, (ax, ay): (i64, i64), b: (i64, i64)) {
+    let (bx, by) = nudge_end((ax, ay), b);
     let (ix, iy) = (ax >> FRAC_BITS, ay >> FRAC_BITS);
     let (ex, ey) = (bx >> FRAC_BITS, by >> FRAC_BITS);
     let (dx, dy) = (bx - ax, by - ay);

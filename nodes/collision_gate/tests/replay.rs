@@ -421,24 +421,17 @@ fn replay_binary_takes_ros_args_like_the_live_node() {
         "the 0.1 m/s limit is never reached ({at_limit})"
     );
 
+    // A replay that must fail: its stderr.
+    let failing = |extra: &[&str]| {
+        let run = run_replay(&input, &dir.path().join("fail.mcap"), extra);
+        assert!(!run.status.success(), "{extra:?} succeeded");
+        String::from_utf8_lossy(&run.stderr).into_owned()
+    };
     // -r: the scan topic parameter is renamed; this bag has no such topic, and the error says so.
-    let run = run_replay(
-        &input,
-        &dir.path().join("r.mcap"),
-        &["--ros-args", "-r", "scan:=/base_scan"],
-    );
-    let err = String::from_utf8_lossy(&run.stderr);
-    assert!(!run.status.success());
+    let err = failing(&["--ros-args", "-r", "scan:=/base_scan"]);
     assert!(err.contains("`/base_scan` (scan_topic)"), "{err}");
-
     // A bad -p value is named with its origin.
-    let run = run_replay(
-        &input,
-        &dir.path().join("bad.mcap"),
-        &["--ros-args", "-p", "footprint_padding:=-1.0"],
-    );
-    let err = String::from_utf8_lossy(&run.stderr);
-    assert!(!run.status.success());
+    let err = failing(&["--ros-args", "-p", "footprint_padding:=-1.0"]);
     assert!(
         err.contains("footprint_padding") && err.contains("-p"),
         "{err}"
