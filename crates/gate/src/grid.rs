@@ -268,8 +268,8 @@ impl LocalGrid {
         // Rotating the laser-frame directions by the laser yaw: no per-beam trigonometry and no
         // loop-carried recurrence.
         let (ys, yc) = laser_in_odom.yaw.sin_cos();
-        // Three passes over the beams, each simple enough to vectorise: directions, the reach
-        // (cells) of each clearing beam, hit cells.
+        // Two passes over the beams, each simple enough to vectorise: directions, and the reach
+        // (cells) of each clearing beam.
         sc.dirs.extend(
             sc.dirs_laser
                 .iter()
