@@ -19,9 +19,17 @@ fn skip(why: &str) {
     println!("SKIP: {why}");
 }
 
+/// One oracle at a time: each one times the gate to a control period (50 ms), and four gates,
+/// four Python peers and their DDS discovery at once on a 2-core CI machine delayed a tick past it.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs `tests/oracles/<script>` with `args` under rclpy inside a fresh network namespace; None
 /// (after printing SKIP) when rclpy or `unshare -n` is unavailable.
 fn run_oracle(script: &str, args: &[PathBuf]) -> Option<String> {
+    // A failed oracle poisons the lock; the next one still runs.
+    let _one = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let py = std::env::var_os("STE_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join(".venv/bin/python"));
