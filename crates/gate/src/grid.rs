@@ -256,7 +256,7 @@ impl LocalGrid {
             scan.angle_increment.to_bits(),
             scan.ranges.len(),
         );
-        if sc.dirs_key != key || sc.dirs_laser.len() != scan.ranges.len() {
+        if sc.dirs_key != key {
             let a0 = f64::from(scan.angle_min);
             sc.dirs_laser.clear();
             sc.dirs_laser.extend((0..scan.ranges.len()).map(|i| {

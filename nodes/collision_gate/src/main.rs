@@ -58,8 +58,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }) => {
             let params = if ros_args.is_empty() {
                 match &params_file {
-                    Some(p) => collision_gate::params_file::load_params(p)
-                        .with_context(|| format!("loading {}", p.display()))?,
+                    // its errors start with the file's name
+                    Some(p) => collision_gate::params_file::load_params(p)?,
                     None => ste_gate::GateParams::default(),
                 }
             } else {

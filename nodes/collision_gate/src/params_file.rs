@@ -28,13 +28,12 @@ pub enum ParamsFileError {
         message: String,
     },
     /// A value failed validation.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Invalid {
         /// File.
         path: String,
-        /// The parameter error.
-        #[source]
-        source: ste_gate::ParamError,
+        /// The parameter error (in the message, not also as the source: printed once).
+        cause: ste_gate::ParamError,
     },
 }
 
@@ -71,9 +70,9 @@ pub fn parse_params(text: &str, path: &str) -> Result<GateParams, ParamsFileErro
     let params: GateParams = serde_yaml::from_value(ros).map_err(|e| shape(e.to_string()))?;
     params
         .validate()
-        .map_err(|source| ParamsFileError::Invalid {
+        .map_err(|cause| ParamsFileError::Invalid {
             path: path.to_string(),
-            source,
+            cause,
         })?;
     Ok(params)
 }
