@@ -5,6 +5,8 @@
 //! `#[type_name("...")]` in every binary. The sender's iceoryx2 node is named
 //! `<service>/sender`; [`ShmReceiver::poll`] scans the service's nodes for dead ones
 //! (a `kill -9`ed sender), removes their stale resources and reports [`Liveness::SenderDied`].
+//! The scan reads every node's files, so it runs at most every [`NODE_SCAN_PERIOD`] (and at once
+//! when the publisher count changes), not on every poll: polled every 10 ms it cost 3 % of a core.
 //! Time is injected: `poll(now)` takes the caller's clock.
 
 use std::fmt::Debug;
@@ -144,6 +146,10 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmSender<T> {
     }
 }
 
+/// Longest time between two scans of the service's nodes (the bound on noticing a dead sender
+/// beyond the poll period).
+pub const NODE_SCAN_PERIOD: Duration = Duration::from_millis(100);
+
 /// Receiving end with sender liveness.
 pub struct ShmReceiver<T: ZeroCopySend + Debug + Copy + 'static> {
     service: String,
@@ -155,6 +161,9 @@ pub struct ShmReceiver<T: ZeroCopySend + Debug + Copy + 'static> {
     first_seen: Option<Duration>,
     died: bool,
     seen: bool,
+    /// When the nodes were last scanned, and the publisher count then.
+    last_scan: Option<(Duration, usize)>,
+    alive_sender: bool,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
@@ -175,6 +184,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
             first_seen: None,
             died: false,
             seen: false,
+            last_scan: None,
+            alive_sender: false,
         })
     }
 
@@ -197,30 +208,16 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
         if !out.is_empty() {
             self.last_rx = Some(now);
         }
-        let sender_name = format!("{}/sender", self.service);
-        let mut dead_sender = false;
-        let mut alive_sender = false;
-        let _ = self.svc.nodes(|st| {
-            match st {
-                NodeState::Dead(d) => {
-                    let is_sender = d
-                        .details()
-                        .as_ref()
-                        .is_some_and(|x| x.name().as_str() == sender_name);
-                    dead_sender |= is_sender;
-                    let _ = d.blocking_remove_stale_resources(Duration::from_millis(100));
-                }
-                NodeState::Alive(a) => {
-                    alive_sender |= a
-                        .details()
-                        .as_ref()
-                        .is_some_and(|x| x.name().as_str() == sender_name);
-                }
-                _ => {}
-            }
-            CallbackProgression::Continue
-        });
         let publishers = self.svc.dynamic_config().number_of_publishers();
+        let scan_due = match self.last_scan {
+            None => true,
+            Some((at, n)) => n != publishers || now.saturating_sub(at) >= NODE_SCAN_PERIOD,
+        };
+        let dead_sender = scan_due && self.scan_nodes();
+        if scan_due {
+            self.last_scan = Some((now, publishers));
+        }
+        let alive_sender = self.alive_sender;
         if dead_sender {
             self.died = true;
         }
@@ -250,5 +247,35 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
             }
         };
         Ok((out, live))
+    }
+
+    /// Scan the service's nodes: remember whether the sender is alive, remove dead nodes'
+    /// stale resources, and return whether one of them was the sender.
+    fn scan_nodes(&mut self) -> bool {
+        let sender_name = format!("{}/sender", self.service);
+        let mut dead_sender = false;
+        let mut alive_sender = false;
+        let _ = self.svc.nodes(|st| {
+            match st {
+                NodeState::Dead(d) => {
+                    let is_sender = d
+                        .details()
+                        .as_ref()
+                        .is_some_and(|x| x.name().as_str() == sender_name);
+                    dead_sender |= is_sender;
+                    let _ = d.blocking_remove_stale_resources(Duration::from_millis(100));
+                }
+                NodeState::Alive(a) => {
+                    alive_sender |= a
+                        .details()
+                        .as_ref()
+                        .is_some_and(|x| x.name().as_str() == sender_name);
+                }
+                _ => {}
+            }
+            CallbackProgression::Continue
+        });
+        self.alive_sender = alive_sender;
+        dead_sender
     }
 }

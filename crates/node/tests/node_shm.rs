@@ -116,3 +116,34 @@ fn receiver_detects_a_silent_sender() {
     child.kill().expect("kill");
     child.wait().expect("reap");
 }
+
+#[test]
+fn a_dead_sender_is_found_within_one_node_scan_period_of_the_injected_clock() {
+    use ste_node::shm::NODE_SCAN_PERIOD;
+    let service = format!("ste_node_test/scan/{}", std::process::id());
+    let mut rx =
+        ShmReceiver::<Heartbeat>::new(&service, Duration::from_secs(60)).expect("receiver");
+    let (mut child, _out) = spawn_sender(&service, 1_000_000, 5);
+    // The clock is ours: it stands still at t while the sender runs, so only a scan that is due
+    // at t can notice anything.
+    let t = Duration::from_secs(1);
+    let mut live = Liveness::NoSender;
+    for _ in 0..2000 {
+        live = rx.poll(t).expect("poll").1;
+        if live == Liveness::Alive {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(live, Liveness::Alive, "sender never seen");
+    child.kill().expect("kill -9");
+    child.wait().expect("reap");
+    // Polling on at the same instant does not rescan the nodes (that is what keeps an idle poller
+    // cheap): the dead sender is not yet noticed.
+    for _ in 0..20 {
+        assert_eq!(rx.poll(t).expect("poll").1, Liveness::Alive);
+    }
+    // One scan period later the scan runs and finds it.
+    let later = t + NODE_SCAN_PERIOD;
+    assert_eq!(rx.poll(later).expect("poll").1, Liveness::SenderDied);
+}

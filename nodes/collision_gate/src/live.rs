@@ -10,7 +10,8 @@
 //! The navigator's iceoryx2 intent ([`crate::intent`]) is polled on a thread of its own every
 //! `navigator_poll_period` with the node clock and fed into the same input queue: intents become
 //! `Command { source: Navigator }`, heartbeats `NavigatorHeartbeat`, a dead or departed sender
-//! `NavigatorDead`; silence is judged by the core (`navigator_timeout`). Node-level parameters
+//! `NavigatorDead` (found within `ste_node::shm::NODE_SCAN_PERIOD`, 0.1 s, plus one poll); silence
+//! is judged by the core (`navigator_timeout`). Node-level parameters
 //! (not the core's, see [`NODE_PARAM_KEYS`]): `navigator_intent_service` (string, default
 //! `ste_vln/navigator/intent`, empty disables) and `navigator_poll_period` (s, default 0.01).
 //!
