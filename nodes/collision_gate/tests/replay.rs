@@ -7,7 +7,9 @@
 //! close to the footprint has its cell centre inside the padded footprint the gate checks), along
 //! the trajectory the robot follows after the output: `reaction_time` at the output, then braking at
 //! `max_decel` with the curvature kept, sampled every 1 ms, with winding-number point-in-polygon.
-//! Checked: `collision_gate::replay::replay` and the `collision_gate replay` binary.
+//! Checked: `collision_gate::replay::replay` and the `collision_gate replay` binary. The
+//! `/collision_gate/grid` output is checked cell by cell against the scans, odometry and
+//! `/tf_static` laser pose it was built from (the oracle places returns with its own arithmetic).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -454,5 +456,290 @@ fn replay_binary_takes_ros_args_like_the_live_node() {
     assert_eq!(
         outputs[0], outputs[1],
         "an empty --ros-args changed the output"
+    );
+}
+
+/// 2-D pose `(x, y, yaw)`; the oracle's own arithmetic, not ste-gate's.
+type P2 = (f64, f64, f64);
+
+fn compose(a: P2, b: P2) -> P2 {
+    let (s, c) = a.2.sin_cos();
+    (a.0 + c * b.0 - s * b.1, a.1 + s * b.0 + c * b.1, a.2 + b.2)
+}
+
+fn quat_yaw(q: &ste_msgs::geometry_msgs::Quaternion) -> f64 {
+    (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+}
+
+/// The laser's pose in `base_footprint` from a bag's `/tf_static` (chain of parents).
+fn laser_from_tf(tf: &ste_msgs::tf2_msgs::TFMessage) -> P2 {
+    let mut pose = (0.0, 0.0, 0.0);
+    let mut frame = "laser_frame".to_string();
+    while frame != "base_footprint" {
+        let t = tf
+            .transforms
+            .iter()
+            .find(|t| t.child_frame_id == frame)
+            .unwrap_or_else(|| panic!("no parent of {frame} in /tf_static"));
+        let tr = &t.transform;
+        pose = compose(
+            (tr.translation.x, tr.translation.y, quat_yaw(&tr.rotation)),
+            pose,
+        );
+        frame = t.header.frame_id.clone();
+    }
+    pose
+}
+
+/// How well one `/collision_gate/grid` message agrees with one scan: the fraction of the scan's
+/// in-window returns whose cell is occupied, and of the beams' midpoints whose cell is free.
+fn grid_agreement(
+    g: &ste_msgs::nav_msgs::OccupancyGrid,
+    scan: &LaserScan,
+    robot: P2,
+    laser: P2,
+) -> (f64, f64, usize) {
+    let res = f64::from(g.info.resolution);
+    let (ox, oy) = (g.info.origin.position.x, g.info.origin.position.y);
+    let w = g.info.width as i64;
+    let h = g.info.height as i64;
+    let cell = |x: f64, y: f64| -> Option<usize> {
+        let (i, j) = (
+            ((x - ox) / res).floor() as i64,
+            ((y - oy) / res).floor() as i64,
+        );
+        (0..w)
+            .contains(&i)
+            .then_some(())
+            .and((0..h).contains(&j).then_some(()))
+            .map(|()| (j * w + i) as usize)
+    };
+    let sensor = compose(robot, laser);
+    let at = |a: f64, r: f64| compose(sensor, (r * a.cos(), r * a.sin(), 0.0));
+    let mut hit_cells = std::collections::HashSet::new();
+    let (mut hits, mut occupied) = (0usize, 0usize);
+    let returns = || {
+        scan.ranges.iter().enumerate().filter_map(|(k, &r)| {
+            let r = f64::from(r);
+            let ok =
+                r.is_finite() && r >= f64::from(scan.range_min) && r < f64::from(scan.range_max);
+            ok.then(|| {
+                (
+                    f64::from(scan.angle_min) + k as f64 * f64::from(scan.angle_increment),
+                    r,
+                )
+            })
+        })
+    };
+    for (a, r) in returns() {
+        let p = at(a, r);
+        if let Some(c) = cell(p.0, p.1) {
+            hits += 1;
+            occupied += usize::from(g.data[c] == 100);
+            hit_cells.insert(c);
+        }
+    }
+    let (mut mids, mut free) = (0usize, 0usize);
+    for (a, r) in returns() {
+        let p = at(a, 0.5 * r);
+        if let Some(c) = cell(p.0, p.1)
+            && r > 0.4
+            && !hit_cells.contains(&c)
+        {
+            mids += 1;
+            free += usize::from(g.data[c] == 0);
+        }
+    }
+    (
+        occupied as f64 / hits.max(1) as f64,
+        free as f64 / mids.max(1) as f64,
+        hits,
+    )
+}
+
+/// Checks every grid of a replay output against the scans, odometry and laser pose it came from;
+/// returns the number of grids and the occupied cells of each.
+fn check_grids(out: &Path, laser: P2) -> Vec<Vec<usize>> {
+    use ste_msgs::nav_msgs::{OccupancyGrid, Odometry};
+    let bag = Bag::open(out).expect("open output");
+    let mut odom: Option<P2> = None;
+    // (log time, scan, robot pose when it came) of the two latest scans
+    let mut scans: Vec<(u64, LaserScan, P2)> = Vec::new();
+    let mut grids = Vec::new();
+    let mut total_hits = 0;
+    for m in bag
+        .messages(&Filter::topics(["/scan", "/odom", "/collision_gate/grid"]))
+        .expect("messages")
+    {
+        let m = m.expect("message");
+        match &*m.topic {
+            "/odom" => {
+                let o: Odometry = bag.decode_typed(&m).expect("odom");
+                let p = &o.pose.pose;
+                odom = Some((p.position.x, p.position.y, quat_yaw(&p.orientation)));
+            }
+            "/scan" => {
+                let s: LaserScan = bag.decode_typed(&m).expect("scan");
+                scans.push((m.log_time_ns, s, odom.unwrap_or((0.0, 0.0, 0.0))));
+                if scans.len() > 2 {
+                    scans.remove(0);
+                }
+            }
+            _ => {
+                let g: OccupancyGrid = bag.decode_typed(&m).expect("grid");
+                assert_eq!(g.header.frame_id, "odom");
+                assert_eq!((g.info.width, g.info.height), (120, 120), "6 m at 5 cm");
+                assert!((f64::from(g.info.resolution) - 0.05).abs() < 1e-6);
+                assert_eq!(g.data.len(), 120 * 120);
+                assert!(g.data.iter().all(|&v| matches!(v, -1 | 0 | 100)));
+                let Some(last) = scans.last() else { continue };
+                // The window is centred on the robot (within a cell).
+                let (ox, oy) = (g.info.origin.position.x, g.info.origin.position.y);
+                assert!(
+                    (ox + 3.0 - last.2.0).abs() <= 0.05 + 1e-9
+                        && (oy + 3.0 - last.2.1).abs() <= 0.05 + 1e-9,
+                    "grid origin ({ox}, {oy}) not around the robot {:?}",
+                    last.2
+                );
+                // A scan logged at the grid's own instant may come after it: the better of the
+                // two latest scans is the one the grid was built from.
+                let best = scans
+                    .iter()
+                    .map(|(_, s, robot)| grid_agreement(&g, s, *robot, laser))
+                    .max_by(|a, b| (a.0 + a.1).total_cmp(&(b.0 + b.1)))
+                    .expect("a scan");
+                total_hits += best.2;
+                assert!(
+                    best.0 >= 0.99 && best.1 >= 0.98,
+                    "grid at {} disagrees with its scan: occupied {:.3} of returns, free {:.3} of midpoints",
+                    m.log_time_ns,
+                    best.0,
+                    best.1
+                );
+                assert!(g.data.contains(&-1), "no unknown cell: nothing is unseen?");
+                grids.push(
+                    g.data
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v == 100)
+                        .map(|(k, _)| k)
+                        .collect(),
+                );
+            }
+        }
+    }
+    assert!(total_hits > 3000, "too few returns checked: {total_hits}");
+    grids
+}
+
+/// Copies `src` with its `/tf_static` laser transform turned by `yaw` (a laser mounted facing
+/// another way).
+fn with_laser_turned(src: &Path, dst: &Path, yaw: f64) {
+    use ste_msgs::tf2_msgs::TFMessage;
+    let bag = Bag::open(src).expect("open");
+    let mut w = BagWriter::create(dst, WriterOptions::default()).expect("create");
+    for t in &bag.info().topics {
+        w.add_topic(&TopicSpec {
+            name: t.name.clone(),
+            type_name: t.type_name.clone(),
+            schema: t
+                .definition
+                .as_ref()
+                .map(|d| d.text.clone())
+                .unwrap_or_default(),
+            type_hash: t.type_description_hash.clone().unwrap_or_default(),
+            qos: t.offered_qos_profiles.clone(),
+        })
+        .expect("topic");
+    }
+    for m in bag.messages(&Filter::all()).expect("messages") {
+        let m = m.expect("message");
+        if &*m.topic == "/tf_static" {
+            let mut tf: TFMessage = bag.decode_typed(&m).expect("tf");
+            for t in &mut tf.transforms {
+                if t.child_frame_id == "laser_frame" {
+                    let q = &mut t.transform.rotation;
+                    (q.x, q.y, q.z, q.w) = (0.0, 0.0, (yaw / 2.0).sin(), (yaw / 2.0).cos());
+                }
+            }
+            w.write("/tf_static", m.log_time_ns, &tf).expect("tf");
+        } else {
+            w.write_raw(&m.topic, m.log_time_ns, m.publish_time_ns, &m.data)
+                .expect("copy");
+        }
+    }
+    w.finish().expect("finish");
+}
+
+/// `/collision_gate/grid` in the replay output: an OccupancyGrid in `odom` every
+/// `grid_publish_period`, 6 m × 6 m at 5 cm around the robot, whose occupied and free cells are
+/// where the latest scan's returns and beams put them (placed with odometry and the laser pose).
+/// The laser pose comes from `/tf_static` when the bag has it: a laser turned by 90° there gives
+/// a grid that agrees with the turned pose, unless `use_tf_static:=false`.
+#[test]
+fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let input = root.join("bags/office/office.mcap");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tf: ste_msgs::tf2_msgs::TFMessage = {
+        let bag = Bag::open(&input).expect("open");
+        let m = bag
+            .messages(&Filter::topics(["/tf_static"]))
+            .expect("messages")
+            .next()
+            .expect("a /tf_static message")
+            .expect("message");
+        bag.decode_typed(&m).expect("tf")
+    };
+    let mounted = laser_from_tf(&tf);
+    assert!((mounted.0 - 0.285).abs() < 1e-9 && mounted.2.abs() < 1e-9);
+
+    let out = dir.path().join("out.mcap");
+    let run = run_replay(&input, &out, &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let straight = check_grids(&out, mounted);
+    // 30 s of bag, one grid a second (the first tick's grid comes before any scan).
+    assert!(
+        (29..=31).contains(&straight.len()),
+        "{} grids",
+        straight.len()
+    );
+
+    let turned_in = dir.path().join("turned.mcap");
+    let turn = std::f64::consts::FRAC_PI_2;
+    with_laser_turned(&input, &turned_in, turn);
+    let out = dir.path().join("out_turned.mcap");
+    let run = run_replay(&turned_in, &out, &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let turned = check_grids(&out, (mounted.0, mounted.1, turn));
+    let differ = straight.iter().zip(&turned).filter(|(a, b)| a != b).count();
+    assert!(
+        differ * 2 > straight.len(),
+        "the /tf_static laser yaw changed no grid"
+    );
+
+    let out = dir.path().join("out_param.mcap");
+    let run = run_replay(
+        &turned_in,
+        &out,
+        &["--ros-args", "-p", "use_tf_static:=false"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let from_params = check_grids(&out, mounted);
+    assert_eq!(
+        from_params, straight,
+        "use_tf_static:=false still read /tf_static"
     );
 }
