@@ -258,6 +258,25 @@ def case_simtime(node, peer, ns, name):
     print("ok simtime", flush=True)
 
 
+def case_latched(node, peer):
+    """The peer published 50 strings on a latched topic with nobody listening, then waited past
+    RustDDS's cache cleaning: a late transient-local reader (depth 100, so it could take them all)
+    gets the last one (and, RustDDS being off by one, the one before), not the writer's whole
+    history."""
+    got = []
+    q = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, "/latched", lambda m: got.append(m.data), q)
+    end = time.time() + 10
+    while time.time() < end and not got:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.time() + 1.0  # anything else of the history would follow at once
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    # RustDDS's cleaning keeps max_samples + 1 (it frees changes before `last - max_samples`)
+    assert got in (["49"], ["48", "49"]), f"late reader got {len(got)} samples of the history: {got[:5]}..."
+    print(f"ok latched last only ({got})", flush=True)
+
+
 def case_stream(node, peer_argv):
     secs, hz = float(peer_argv[-2]), float(peer_argv[-1])
     expect = round(secs * hz)
@@ -322,6 +341,8 @@ def main():
             case_graph(node, peer, ns, name)
         elif case == "simtime":
             case_simtime(node, peer, ns, name)
+        elif case == "latched":
+            case_latched(node, peer)
         elif case in ("connect", "noconnect"):
             case_connect(node, peer, case == "connect")
         else:

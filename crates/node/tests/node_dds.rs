@@ -135,6 +135,29 @@ fn mismatched_domain_does_not_connect() {
     assert!(out.contains("ok noconnect"));
 }
 
+/// A latched publisher (transient local, keep last 1) that nobody listened to keeps its last
+/// samples only: a late rclpy reader gets "49" (and "48": RustDDS keeps max_samples + 1) of 50,
+/// not the whole history (RustDDS alone kept every sample while no reader was matched;
+/// vendor/ros2-client patch 5).
+#[test]
+fn late_reader_of_a_latched_topic_gets_the_last_sample_only() {
+    let (Some(py), Some(())) = (python(), netns_ok()) else {
+        return;
+    };
+    let out = run_ok(
+        &s(&[
+            &py.display().to_string(),
+            &oracle("node_rclpy.py"),
+            "latched",
+            &peer(),
+            "latched",
+            "50",
+        ]),
+        &[],
+    );
+    assert!(out.contains("ok latched last only"), "{out}");
+}
+
 #[test]
 fn params_file_typo_and_bad_domain_fail_startup() {
     let Some(()) = netns_ok() else { return };

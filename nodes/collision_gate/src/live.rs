@@ -251,7 +251,9 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
         .then(|| node.publisher::<TwistStamped>(&params.cmd_vel_out_topic, QosPreset::Commands))
         .transpose()?;
     let state_pub = node.publisher::<GateStateMsg>(&params.state_topic, QosPreset::Commands)?;
-    let grid_pub = node.publisher::<OccupancyGrid>(&params.grid_topic, QosPreset::Commands)?;
+    // Latched like Nav2's costmaps: a late RViz (transient local, as Nav2's rviz config sets for
+    // costmaps) gets the latest grid at once, and volatile subscribers still match.
+    let grid_pub = node.publisher::<OccupancyGrid>(&params.grid_topic, QosPreset::Latched)?;
     let diag = node.diagnostics(NODE_NAME)?;
     node.start()?;
 

@@ -297,9 +297,11 @@ pub fn replay(
         writer.add_topic(&TopicSpec::of::<Twist>(&cmd_topic))?;
     }
     writer.add_topic(&TopicSpec::of::<GateStateMsg>(&state_topic))?;
-    writer.add_topic(&TopicSpec::of::<ste_msgs::nav_msgs::OccupancyGrid>(
-        &grid_topic,
-    ))?;
+    // recorded with the live node's offered QoS (latched), so `ros2 bag play` republishes it so
+    writer.add_topic(
+        &TopicSpec::of::<ste_msgs::nav_msgs::OccupancyGrid>(&grid_topic)
+            .with_qos(vec![ste_rosbag::QosProfile::transient_local()]),
+    )?;
     let mut sink = Sink {
         writer,
         params: &params,

@@ -149,3 +149,22 @@ fn navigator_intent_passes_and_death_or_silence_zeroes() {
         assert!(out.contains(k), "{k}: {out}");
     }
 }
+
+/// `/collision_gate/grid` for RViz and Foxglove: a late transient-local subscriber (Nav2's rviz
+/// setting for costmaps) gets the latest grid at once, with the scan's wall and floor in place;
+/// `/tf_static` moving the laser forward changes where the same scan puts an obstacle (stop →
+/// motion again, and the grid's obstacle cell moves).
+#[test]
+fn live_grid_latched_and_laser_pose_from_tf_static() {
+    let Some(out) = run_oracle("node_gate_tf_grid.py", &[gate(), leo()]) else {
+        return;
+    };
+    for k in [
+        "ok late grid",
+        "ok stop with the laser",
+        "ok /tf_static laser",
+        "PASS",
+    ] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}

@@ -701,6 +701,18 @@ fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    let grid_qos = Bag::open(&out)
+        .expect("open")
+        .info()
+        .topics
+        .iter()
+        .find(|t| t.name == "/collision_gate/grid")
+        .map(|t| t.offered_qos_profiles.clone())
+        .expect("grid topic");
+    assert!(
+        grid_qos.iter().all(|q| q.durability == "transient_local"),
+        "the grid is recorded with the live node's latched QoS: {grid_qos:?}"
+    );
     let straight = check_grids(&out, mounted);
     // 30 s of bag, one grid a second (the first tick's grid comes before any scan).
     assert!(

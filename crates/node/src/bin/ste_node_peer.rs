@@ -227,6 +227,33 @@ fn interop(args: RosArgs) -> Result<()> {
     Ok(())
 }
 
+/// `latched [N]`: publish N strings "0".."N-1" on the latched (transient local, keep last 1)
+/// topic `latched` while no reader is matched, wait past RustDDS's 6 s writer cache cleaning,
+/// print READY and keep the publisher up for a late reader until SIGTERM.
+fn latched(args: RosArgs) -> Result<()> {
+    let n: u64 = args
+        .program
+        .get(1)
+        .map_or(Ok(50), |s| s.parse())
+        .context("count")?;
+    let shutdown = Shutdown::install().context("installing signal handlers")?;
+    let mut node = RosNode::new("latched_peer", "/", vec![], args)?;
+    let publ = node.publisher::<RosString>("latched", QosPreset::Latched)?;
+    node.start()?;
+    for k in 0..n {
+        publ.publish(RosString {
+            data: k.to_string(),
+        })?;
+    }
+    std::thread::sleep(Duration::from_secs(7));
+    println!("READY {}", node.fully_qualified_name());
+    let _ = std::io::stdout().flush();
+    while !shutdown.requested() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(())
+}
+
 fn shm_send(service: &str, n: u64, period_ms: u64) -> Result<()> {
     let tx = ste_node::shm::ShmSender::<Heartbeat>::new(service)?;
     println!("READY");
@@ -261,12 +288,13 @@ fn main() -> Result<()> {
                 .context("period")?;
             shm_send(svc, n, p)
         }
+        Some("latched") => latched(args),
         Some("bench-echo") => bench::echo(args),
         Some("bench-ping") => bench::ping(args),
         Some("bench-flood") => bench::flood(args),
         Some("bench-sink") => bench::sink(args),
         other => bail!(
-            "usage: ste_node_peer interop|shm-send|bench-echo|bench-ping|bench-flood (got {other:?})"
+            "usage: ste_node_peer interop|shm-send|latched|bench-echo|bench-ping|bench-flood (got {other:?})"
         ),
     };
     if let Err(e) = &r {
