@@ -168,3 +168,48 @@ fn live_grid_latched_and_laser_pose_from_tf_static() {
         assert!(out.contains(k), "{k}: {out}");
     }
 }
+
+/// The DDS latency benchmark (`collision_gate_peer bench`) still runs end to end: a short run
+/// must get every sample of every path back (it broke silently once, when
+/// `enable_stamped_cmd_vel` came to type the input topic too). No timing is asserted.
+#[test]
+fn dds_latency_bench_runs_and_loses_nothing() {
+    let _one = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let netns = Command::new("unshare")
+        .args(["-n", "true"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !netns {
+        skip("cannot create a network namespace (unshare -n)");
+        return;
+    }
+    let o = Command::new("unshare")
+        .args([
+            "-n",
+            "sh",
+            "-c",
+            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
+            "sh",
+        ])
+        .arg(env!("CARGO_BIN_EXE_collision_gate_peer"))
+        .arg("bench")
+        .arg(gate())
+        .arg(leo())
+        .args(["60", "720"])
+        .env_remove("ROS_DOMAIN_ID")
+        .output()
+        .expect("run unshare");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}\n--- stderr ---\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows: Vec<&str> = out.lines().filter(|l| l.contains("| 60 |")).collect();
+    assert_eq!(rows.len(), 5, "five paths of 60 samples: {out}");
+    for r in rows {
+        assert!(r.trim_end().ends_with("| 0 |"), "samples lost: {r}");
+    }
+}

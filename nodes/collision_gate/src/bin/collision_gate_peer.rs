@@ -164,6 +164,13 @@ fn twist(v: f64) -> Twist {
     t
 }
 
+fn stamped(v: f64) -> TwistStamped {
+    let mut t = TwistStamped::default();
+    t.header.frame_id = "base_link".into();
+    t.twist = twist(v);
+    t
+}
+
 /// Wait up to `limit` for a message satisfying `f`.
 fn wait_for<M: ste_msgs::RosMessage>(
     sub: &Subscription<M>,
@@ -238,7 +245,8 @@ fn bench(args: RosArgs) -> Result<()> {
     );
     let mut node = RosNode::new("gate_bench", "/", vec![], args)?;
     let scan_pub = node.publisher::<LaserScan>("scan", QosPreset::SensorData)?;
-    let cmd_pub = node.publisher::<Twist>("cmd_vel_nav", QosPreset::Commands)?;
+    // enable_stamped_cmd_vel types both ends (Nav2 Jazzy): TwistStamped in as well as out
+    let cmd_pub = node.publisher::<TwistStamped>("cmd_vel_nav", QosPreset::Commands)?;
     let out = node.subscription::<TwistStamped>("cmd_vel", QosPreset::Commands)?;
     let ping = node.publisher::<Twist>("bench_ping", QosPreset::Commands)?;
     let pong = node.subscription::<Twist>("bench_pong", QosPreset::Commands)?;
@@ -258,7 +266,7 @@ fn bench(args: RosArgs) -> Result<()> {
     loop {
         seq += 1;
         scan_pub.publish(scan(beams, false, seq))?;
-        cmd_pub.publish(twist(0.2))?;
+        cmd_pub.publish(stamped(0.2))?;
         if wait_for(&out, Duration::from_millis(50), |m| m.twist.linear.x == 0.2).is_some() {
             break;
         }
@@ -276,7 +284,7 @@ fn bench(args: RosArgs) -> Result<()> {
     let mut last_cmd = Instant::now();
     for i in 0..n + 50 {
         if last_cmd.elapsed() > Duration::from_millis(100) {
-            cmd_pub.publish(twist(0.2))?;
+            cmd_pub.publish(stamped(0.2))?;
             last_cmd = Instant::now();
             std::thread::sleep(Duration::from_millis(2));
         }
@@ -316,7 +324,7 @@ fn bench(args: RosArgs) -> Result<()> {
         drain(&out);
         let v = if i % 2 == 0 { 0.1 } else { 0.2 };
         let t = Instant::now();
-        cmd_pub.publish(twist(v))?;
+        cmd_pub.publish(stamped(v))?;
         let got = wait_for(&out, limit, |o| o.twist.linear.x == v);
         let dt = t.elapsed();
         if i >= 50 {
