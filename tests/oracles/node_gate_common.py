@@ -12,6 +12,8 @@
 import dataclasses
 import math
 import os
+import signal
+import subprocess
 import time
 
 import rclpy
@@ -140,6 +142,16 @@ class Watch:
     def close(self):
         self.node.destroy_node()
         rclpy.shutdown()
+
+
+def stop_gate(p, timeout=10):
+    """SIGTERM the gate process (it publishes zero before exiting), SIGKILL if it hangs."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
 
 
 def first_after(items, t0, pred=lambda m: True):

@@ -14,14 +14,13 @@ rclpy publishes /scan best effort at 10 Hz and /cmd_vel_nav (0.2 m/s) and reads 
    control rate; state FAULT / `scan_stale`, /diagnostics ERROR `scan_stale`.
 """
 import os
-import signal
 import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
 from node_gate_common import (  # noqa: E402
     DIAG_ERROR, DIAG_WARN, FAULT, LASER_X, NONE, PADDED_FRONT, STOP, Watch, braking_need, first_after,
-    fmt, is_zero,
+    fmt, is_zero, stop_gate,
 )
 
 SCAN_PERIOD = 0.1
@@ -107,12 +106,7 @@ def main():
               f"state `{st[1].reason}`; diagnostics ERROR", flush=True)
         ok = True
     finally:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_gate(p)
         w.close()
     if ok:
         print("PASS", flush=True)

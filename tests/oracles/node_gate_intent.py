@@ -21,7 +21,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from node_gate_common import FAULT, Watch, first_after, fmt, is_zero  # noqa: E402
+from node_gate_common import FAULT, Watch, first_after, fmt, is_zero, stop_gate  # noqa: E402
 
 NAV_TIMEOUT, CONTROL_PERIOD = 0.5, 0.05  # params/leo.yaml
 SLACK = 0.05  # the oracle's own scheduling (Python, rclpy spin loop) on a loaded host
@@ -127,12 +127,7 @@ def main():
             if p.poll() is None:
                 p.kill()
                 p.wait()
-        if g.poll() is None:
-            g.send_signal(signal.SIGTERM)
-            try:
-                g.wait(10)
-            except subprocess.TimeoutExpired:
-                g.kill()
+        stop_gate(g)
         w.close()
     assert g.returncode == 0, f"gate exit status {g.returncode}"
     if ok:

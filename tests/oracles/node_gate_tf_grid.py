@@ -15,13 +15,12 @@ usage: node_gate_tf_grid.py GATE_BINARY PARAMS_FILE
 import dataclasses
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from node_gate_common import LASER_X, PADDED_FRONT, Watch, braking_need, first_after, fmt  # noqa: E402
+from node_gate_common import LASER_X, PADDED_FRONT, Watch, braking_need, first_after, fmt, stop_gate  # noqa: E402
 from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.types import sequence  # noqa: E402
@@ -142,12 +141,7 @@ def main():
               f"the grid's obstacle moved {shift} m out", flush=True)
         ok = True
     finally:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_gate(p)
         w.close()
     if ok:
         print("PASS", flush=True)

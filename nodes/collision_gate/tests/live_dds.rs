@@ -23,6 +23,30 @@ fn skip(why: &str) {
 /// four Python peers and their DDS discovery at once on a 2-core CI machine delayed a tick past it.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// `program` to run inside a fresh network namespace (loopback with multicast, no ROS_DOMAIN_ID);
+/// None (after printing SKIP) when `unshare -n` is unavailable.
+fn in_netns(program: &std::path::Path) -> Option<Command> {
+    let netns = Command::new("unshare")
+        .args(["-n", "true"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !netns {
+        skip("cannot create a network namespace (unshare -n)");
+        return None;
+    }
+    let mut cmd = Command::new("unshare");
+    cmd.args([
+        "-n",
+        "sh",
+        "-c",
+        "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
+        "sh",
+    ])
+    .arg(program)
+    .env_remove("ROS_DOMAIN_ID");
+    Some(cmd)
+}
+
 /// Runs `tests/oracles/<script>` with `args` under rclpy inside a fresh network namespace; None
 /// (after printing SKIP) when rclpy or `unshare -n` is unavailable.
 fn run_oracle(script: &str, args: &[PathBuf]) -> Option<String> {
@@ -41,26 +65,10 @@ fn run_oracle(script: &str, args: &[PathBuf]) -> Option<String> {
         skip("rclpy or cyclonedds not importable from the oracle venv");
         return None;
     }
-    let netns = Command::new("unshare")
-        .args(["-n", "true"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !netns {
-        skip("cannot create a network namespace (unshare -n)");
-        return None;
-    }
-    let o = Command::new("unshare")
-        .args([
-            "-n",
-            "sh",
-            "-c",
-            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
-            "sh",
-        ])
-        .arg(&py)
+    let mut cmd = in_netns(&py)?;
+    let o = cmd
         .arg(root().join("tests/oracles").join(script))
         .args(args)
-        .env_remove("ROS_DOMAIN_ID")
         .output()
         .expect("run unshare");
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -177,28 +185,16 @@ fn dds_latency_bench_runs_and_loses_nothing() {
     let _one = ONE_AT_A_TIME
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
-    let netns = Command::new("unshare")
-        .args(["-n", "true"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !netns {
-        skip("cannot create a network namespace (unshare -n)");
+    let Some(mut cmd) = in_netns(std::path::Path::new(env!(
+        "CARGO_BIN_EXE_collision_gate_peer"
+    ))) else {
         return;
-    }
-    let o = Command::new("unshare")
-        .args([
-            "-n",
-            "sh",
-            "-c",
-            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
-            "sh",
-        ])
-        .arg(env!("CARGO_BIN_EXE_collision_gate_peer"))
+    };
+    let o = cmd
         .arg("bench")
         .arg(gate())
         .arg(leo())
         .args(["60", "720"])
-        .env_remove("ROS_DOMAIN_ID")
         .output()
         .expect("run unshare");
     let out = String::from_utf8_lossy(&o.stdout);
