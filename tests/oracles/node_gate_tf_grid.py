@@ -12,7 +12,6 @@ usage: node_gate_tf_grid.py GATE_BINARY PARAMS_FILE
    the obstacle 0.278 m ahead, beyond the braking distance: the robot moves faster than it could
    before, and the next grid has the obstacle's cell 0.2 m further out.
 """
-import dataclasses
 import math
 import os
 import subprocess
@@ -22,35 +21,15 @@ import time
 sys.path.insert(0, os.path.dirname(__file__))
 from node_gate_common import LASER_X, PADDED_FRONT, Watch, braking_need, first_after, fmt, stop_gate  # noqa: E402
 from cyclonedds.core import Policy, Qos  # noqa: E402
-from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import sequence  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 from nav_msgs.msg import OccupancyGrid  # noqa: E402
-from node_cyclone import Header, Quaternion, Time, Vector3  # noqa: E402
+from node_cyclone import Header, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-@dataclasses.dataclass
-class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
-    translation: Vector3
-    rotation: Quaternion
-
-
-@dataclasses.dataclass
-class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
-    header: Header
-    child_frame_id: str
-    transform: Transform
-
-
-@dataclasses.dataclass
-class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
-    transforms: sequence[TransformStamped]
 
 
 def cell(g, x, y):

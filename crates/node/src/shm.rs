@@ -213,15 +213,13 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> ShmReceiver<T> {
             None => true,
             Some((at, n)) => n != publishers || now.saturating_sub(at) >= NODE_SCAN_PERIOD,
         };
-        let dead_sender = scan_due && self.scan_nodes();
         if scan_due {
             self.last_scan = Some((now, publishers));
+            if self.scan_nodes() {
+                self.died = true;
+            }
         }
-        let alive_sender = self.alive_sender;
-        if dead_sender {
-            self.died = true;
-        }
-        if alive_sender && publishers > 0 {
+        if self.alive_sender && publishers > 0 {
             if !self.seen || self.died {
                 // a (new) sender appeared: start its silence clock now
                 self.first_seen = Some(now);

@@ -385,6 +385,16 @@ fn run_replay(input: &Path, output: &Path, extra: &[&str]) -> std::process::Outp
         .expect("run")
 }
 
+/// [`run_replay`] that must succeed (its stderr is the failure message).
+fn replay_ok(input: &Path, output: &Path, extra: &[&str]) {
+    let run = run_replay(input, output, extra);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 /// `collision_gate replay ... --ros-args -p k:=v -r from:=to` reads parameters as the live node
 /// does: `-p` overrides the params file, `-r` renames the topic parameters, a bad value is named,
 /// and an empty `--ros-args` changes nothing (same bytes). On the bundled office bag.
@@ -395,15 +405,10 @@ fn replay_binary_takes_ros_args_like_the_live_node() {
     let dir = tempfile::tempdir().expect("tempdir");
     // -p: a lower speed limit is applied to every gated command, and reached.
     let out = dir.path().join("slow.mcap");
-    let run = run_replay(
+    replay_ok(
         &input,
         &out,
         &["--ros-args", "-p", "max_velocity:=[0.1, 0.0, 0.4]"],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let bag = Bag::open(&out).expect("open");
     let mut at_limit = 0;
@@ -445,12 +450,7 @@ fn replay_binary_takes_ros_args_like_the_live_node() {
         let run_dir = dir.path().join(format!("same{k}"));
         std::fs::create_dir_all(&run_dir).expect("mkdir");
         let out = run_dir.join("out.mcap");
-        let run = run_replay(&input, &out, extra);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
+        replay_ok(&input, &out, extra);
         outputs.push(std::fs::read(&out).expect("read"));
     }
     assert_eq!(
@@ -695,12 +695,7 @@ fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
     assert!((mounted.0 - 0.285).abs() < 1e-9 && mounted.2.abs() < 1e-9);
 
     let out = dir.path().join("out.mcap");
-    let run = run_replay(&input, &out, &[]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    replay_ok(&input, &out, &[]);
     let grid_qos = Bag::open(&out)
         .expect("open")
         .info()
@@ -725,12 +720,7 @@ fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
     let turn = std::f64::consts::FRAC_PI_2;
     with_laser_turned(&input, &turned_in, turn);
     let out = dir.path().join("out_turned.mcap");
-    let run = run_replay(&turned_in, &out, &[]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    replay_ok(&turned_in, &out, &[]);
     let turned = check_grids(&out, (mounted.0, mounted.1, turn));
     let differ = straight.iter().zip(&turned).filter(|(a, b)| a != b).count();
     assert!(
@@ -739,15 +729,10 @@ fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
     );
 
     let out = dir.path().join("out_param.mcap");
-    let run = run_replay(
+    replay_ok(
         &turned_in,
         &out,
         &["--ros-args", "-p", "use_tf_static:=false"],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let from_params = check_grids(&out, mounted);
     assert_eq!(
