@@ -431,3 +431,70 @@ fn gate_shutdown_publishes_zero() {
     let out = gate.handle(t(0.07), command(CommandSource::Teleop, 0.2));
     assert_eq!(out.cmd_vel, Some(Velocity::ZERO));
 }
+
+/// The laser pose from `/tf_static` (`GateInput::LaserTransform`): a non-finite transform is
+/// ignored (the parameters' pose stays), `use_tf_static: false` ignores every transform, and a
+/// good one moves where the same scan puts an obstacle. Scene: a disc whose surface is 0.048 m in
+/// front of the padded footprint with the Leo's laser at x = 0.285 (inside the 0.12 m braking
+/// distance at 0.2 m/s: stop); with the laser 0.2 m further forward the gap is 0.248 m (moves).
+#[test]
+fn gate_laser_transform_bad_ignored_good_applied() {
+    use ste_gate::Pose2;
+    let scan = scan_of_discs(
+        &[Disc {
+            x: 0.5,
+            y: 0.0,
+            r: 0.05,
+        }],
+        (0.285, -0.002),
+        720,
+        -1.85,
+        1.85,
+    );
+    // Output after 1 s of 10 Hz scans and 0.2 m/s commands, with `tf` fed first.
+    let run = |use_tf_static: bool, tf: Option<Pose2>| {
+        let mut gate = CollisionGate::new(GateParams {
+            use_tf_static,
+            ..params()
+        })
+        .expect("params");
+        if let Some(p) = tf {
+            assert!(
+                gate.handle(t(0.0), GateInput::LaserTransform(p))
+                    .cmd_vel
+                    .is_none()
+            );
+        }
+        let mut last = None;
+        for k in 0..10 {
+            let now = t(0.01 + k as f64 * 0.1);
+            gate.handle(now, GateInput::Scan(scan.clone()));
+            last = gate
+                .handle(now, command(CommandSource::CmdVelIn, 0.2))
+                .cmd_vel;
+        }
+        last.expect("an output")
+    };
+    let forward = Pose2::new(0.485, -0.002, 0.0);
+    assert_eq!(
+        run(true, None),
+        Velocity::ZERO,
+        "the scene must stop with the params' pose"
+    );
+    for bad in [
+        Pose2::new(f64::NAN, 0.0, 0.0),
+        Pose2::new(0.485, f64::INFINITY, 0.0),
+        Pose2::new(0.485, 0.0, f64::NAN),
+    ] {
+        assert_eq!(run(true, Some(bad)), Velocity::ZERO, "{bad:?} was applied");
+    }
+    assert_eq!(
+        run(false, Some(forward)),
+        Velocity::ZERO,
+        "use_tf_static: false applied /tf_static"
+    );
+    assert!(
+        run(true, Some(forward)).linear > 0.0,
+        "a good /tf_static pose was not applied"
+    );
+}

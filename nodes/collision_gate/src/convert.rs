@@ -214,6 +214,43 @@ mod tests {
         assert!((yaw_of(&q) - 0.6).abs() < 1e-12);
     }
 
+    fn link(parent: &str, child: &str, x: f64) -> ste_msgs::geometry_msgs::TransformStamped {
+        let mut t = ste_msgs::geometry_msgs::TransformStamped::default();
+        t.header.frame_id = parent.into();
+        t.child_frame_id = child.into();
+        t.transform.translation.x = x;
+        t.transform.rotation.w = 1.0;
+        t
+    }
+
+    /// Chains compose (leading `/` dropped), a later transform replaces an earlier one, and a
+    /// broken chain or a cycle in a bad `/tf_static` gives None instead of hanging.
+    #[test]
+    fn static_tf_chains_replaces_and_survives_cycles() {
+        let mut tf = StaticTf::default();
+        tf.add(&TFMessage {
+            transforms: vec![
+                link("/base_footprint", "base_link", 0.1),
+                link("base_link", "laser", 0.2),
+            ],
+        });
+        let p = tf.lookup("base_footprint", "laser").expect("chain");
+        assert!((p.x - 0.3).abs() < 1e-12 && p.yaw == 0.0);
+        tf.add(&TFMessage {
+            transforms: vec![link("base_link", "laser", 0.5)],
+        });
+        let p = tf.lookup("base_footprint", "laser").expect("chain");
+        assert!(
+            (p.x - 0.6).abs() < 1e-12,
+            "the later transform did not replace: {p:?}"
+        );
+        assert_eq!(tf.lookup("odom", "laser"), None, "no path to odom");
+        tf.add(&TFMessage {
+            transforms: vec![link("a", "b", 1.0), link("b", "a", 1.0)],
+        });
+        assert_eq!(tf.lookup("base_footprint", "a"), None, "a cycle");
+    }
+
     #[test]
     fn lateral_nan_rejects_command() {
         let mut t = twist_from_velocity(Velocity::new(0.1, 0.2));
