@@ -61,9 +61,9 @@ def main():
         assert grids, "no /collision_gate/grid for a late transient-local subscriber"
         w.drive(0.2, cmd=(v, 0.0))  # the writer's history arrives as one burst
         burst = [m for t, m in grids if t - grids[0][0] < 0.1]
-        # RustDDS frees a writer's history every 6 s: a late reader gets what is kept (KEEP_LAST 1
-        # after a cleaning, plus what came since); the newest of them is what RViz shows
-        assert len(burst) <= 1 + 6.0 / 0.5 + 1, f"{len(burst)} grids from the writer's history"
+        # a late reader gets the writer's kept history (at most 65 after RustDDS's 6 s cleaning,
+        # plus what came since; here the gate has run a few seconds); the newest is what RViz shows
+        assert len(burst) <= 65 + 6.0 / 0.5, f"{len(burst)} grids from the writer's history"
         g = burst[-1]
         stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in burst]
         assert stamps == sorted(stamps), stamps

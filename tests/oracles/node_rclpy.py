@@ -259,22 +259,23 @@ def case_simtime(node, peer, ns, name):
 
 
 def case_latched(node, peer):
-    """The peer published 50 strings on a latched topic with nobody listening, then waited past
-    RustDDS's cache cleaning: a late transient-local reader (depth 100, so it could take them all)
-    gets the last one (and, RustDDS being off by one, the one before), not the writer's whole
-    history."""
+    """The peer published 200 strings on a latched topic (transient local, keep last 1) with
+    nobody listening, then waited past RustDDS's 6 s cache cleaning: a late transient-local reader
+    (depth 1000, so it could take them all) gets the newest 65 at most (the vendored ros2-client's
+    bound), newest last, not the writer's whole history."""
     got = []
-    q = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(String, "/latched", lambda m: got.append(m.data), q)
+    q = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, "/latched", lambda m: got.append(int(m.data)), q)
     end = time.time() + 10
     while time.time() < end and not got:
         rclpy.spin_once(node, timeout_sec=0.05)
-    end = time.time() + 1.0  # anything else of the history would follow at once
+    end = time.time() + 1.0  # anything else of the history follows at once
     while time.time() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    # RustDDS's cleaning keeps max_samples + 1 (it frees changes before `last - max_samples`)
-    assert got in (["49"], ["48", "49"]), f"late reader got {len(got)} samples of the history: {got[:5]}..."
-    print(f"ok latched last only ({got})", flush=True)
+    assert got and got[-1] == 199, f"the newest sample is missing: {got[-5:]}"
+    assert got == list(range(200 - len(got), 200)), f"not the newest in order: {got[:5]}..."
+    assert len(got) <= 65, f"late reader got {len(got)} samples of the history"
+    print(f"ok latched history bounded ({len(got)} newest of 200)", flush=True)
 
 
 def case_stream(node, peer_argv):

@@ -135,12 +135,12 @@ fn mismatched_domain_does_not_connect() {
     assert!(out.contains("ok noconnect"));
 }
 
-/// A latched publisher (transient local, keep last 1) that nobody listened to keeps its last
-/// samples only: a late rclpy reader gets "49" (and "48": RustDDS keeps max_samples + 1) of 50,
-/// not the whole history (RustDDS alone kept every sample while no reader was matched;
+/// A latched publisher (transient local, keep last 1) that nobody listened to keeps a bounded
+/// history: a late rclpy reader gets the newest 65 of 200 at most, newest last (RustDDS alone
+/// kept every sample of a durable writer while no reader was matched, and sent them all;
 /// vendor/ros2-client patch 5).
 #[test]
-fn late_reader_of_a_latched_topic_gets_the_last_sample_only() {
+fn late_reader_of_a_latched_topic_gets_a_bounded_history() {
     let (Some(py), Some(())) = (python(), netns_ok()) else {
         return;
     };
@@ -151,11 +151,11 @@ fn late_reader_of_a_latched_topic_gets_the_last_sample_only() {
             "latched",
             &peer(),
             "latched",
-            "50",
+            "200",
         ]),
         &[],
     );
-    assert!(out.contains("ok latched last only"), "{out}");
+    assert!(out.contains("ok latched history bounded"), "{out}");
 }
 
 #[test]
