@@ -1,0 +1,1 @@
+//! ste-policy: the STE-VLN policy runtime (exported ONNX policy and knowledge-guided baseline).

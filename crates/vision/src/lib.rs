@@ -1,0 +1,1 @@
+//! ste-vision: camera input for ste-vln (decoding, back-projection, panoramas, waypoint candidates).

@@ -1,0 +1,1 @@
+//! sim: closed-loop office simulator (see README).

@@ -1,0 +1,2 @@
+//! `sim`: the simulator executable.
+fn main() {}
