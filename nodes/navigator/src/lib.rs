@@ -1,0 +1,1 @@
+//! navigator: the STE-VLN navigator node (see README).

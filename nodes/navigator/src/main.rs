@@ -1,0 +1,2 @@
+//! `navigator`: the navigator executable.
+fn main() {}
