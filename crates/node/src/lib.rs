@@ -7,6 +7,8 @@
 //! - [`qos`]: REP-2003 presets (sensor data, commands, latched) with per-topic `qos_overrides`.
 //! - [`domain_id_from_env`]: `ROS_DOMAIN_ID`, validated.
 //! - [`shm`]: iceoryx2 channel with sender liveness (dead / silent / gone).
+//! - [`intent`]: the navigator's velocity intent ([`intent::NavigatorIntent`], iceoryx2) and its
+//!   sender ([`intent::IntentSender`]), shared by the navigator and the collision gate.
 //! - [`dds::RosNode`]: the ROS 2 node on ros2-client/RustDDS: typed [`Publisher`] and
 //!   [`Subscription`] (malformed samples dropped and counted), parameter services with
 //!   descriptions and ranges, `use_sim_time` + `/clock`, `/rosout` via [`init_tracing`],
@@ -43,6 +45,7 @@
 pub mod args;
 pub mod dds;
 pub mod driver;
+pub mod intent;
 pub mod logging;
 pub mod params;
 pub mod qos;

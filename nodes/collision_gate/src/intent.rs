@@ -1,9 +1,9 @@
-//! The navigator's velocity intent over iceoryx2, and how its samples and its liveness become gate
-//! inputs.
+//! How the navigator's iceoryx2 intent samples and its liveness become gate inputs.
 //!
-//! The navigator (a process of ours on the same host) sends [`NavigatorIntent`]s on the iceoryx2
-//! service named by the node parameter `navigator_intent_service` (default
-//! [`DEFAULT_SERVICE`]; empty disables it) with [`ste_node::shm::ShmSender`]. The gate polls a
+//! The payload and its sender live in [`ste_node::intent`] (shared with the navigator). The
+//! navigator sends [`NavigatorIntent`]s on the iceoryx2 service named by the node parameter
+//! `navigator_intent_service` (default [`DEFAULT_SERVICE`]; empty disables it) with
+//! [`ste_node::intent::IntentSender`]. The gate polls a
 //! [`ste_node::shm::ShmReceiver`] and feeds the core through [`IntentTracker::inputs`]:
 //!
 //! | received / judged | gate input |
@@ -23,63 +23,10 @@
 //!   intents by arrival);
 //! - poll or own the receiver (the live driver does, on its own thread).
 
-use iceoryx2::prelude::ZeroCopySend;
 use ste_gate::{CommandSource, GateInput, Velocity};
 use ste_node::shm::Liveness;
 
-/// Default iceoryx2 service of the navigator's intent.
-pub const DEFAULT_SERVICE: &str = "ste_vln/navigator/intent";
-
-/// One navigator sample: a velocity intent or a bare heartbeat. Fixed-size, `#[repr(C)]`, the same
-/// layout and type name (`ste_vln::NavigatorIntent`) in every binary that uses the service.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[repr(C)]
-#[type_name("ste_vln::NavigatorIntent")]
-pub struct NavigatorIntent {
-    /// Sender's time of the sample, ns (informational).
-    pub stamp_ns: i64,
-    /// m/s, forward positive.
-    pub linear_x: f64,
-    /// rad/s, counter-clockwise positive.
-    pub angular_z: f64,
-    /// Sender's sequence number.
-    pub seq: u64,
-    /// [`NavigatorIntent::KIND_VELOCITY`] or [`NavigatorIntent::KIND_HEARTBEAT`].
-    pub kind: u32,
-    /// Zero (keeps the layout explicit; room for flags).
-    pub reserved: u32,
-}
-
-impl NavigatorIntent {
-    /// A velocity intent: the navigator wants `(linear_x, angular_z)`.
-    pub const KIND_VELOCITY: u32 = 0;
-    /// Alive, no velocity of its own (the navigator is idle; other sources may drive).
-    pub const KIND_HEARTBEAT: u32 = 1;
-
-    /// A velocity intent.
-    pub fn velocity(stamp_ns: i64, seq: u64, linear_x: f64, angular_z: f64) -> Self {
-        Self {
-            stamp_ns,
-            linear_x,
-            angular_z,
-            seq,
-            kind: Self::KIND_VELOCITY,
-            reserved: 0,
-        }
-    }
-
-    /// A bare heartbeat.
-    pub fn heartbeat(stamp_ns: i64, seq: u64) -> Self {
-        Self {
-            stamp_ns,
-            linear_x: 0.0,
-            angular_z: 0.0,
-            seq,
-            kind: Self::KIND_HEARTBEAT,
-            reserved: 0,
-        }
-    }
-}
+pub use ste_node::intent::{DEFAULT_SERVICE, NavigatorIntent};
 
 /// Turns polled samples and liveness into gate inputs (see the module table).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -150,12 +97,6 @@ impl IntentTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn layout_is_fixed() {
-        assert_eq!(std::mem::size_of::<NavigatorIntent>(), 40);
-        assert_eq!(std::mem::align_of::<NavigatorIntent>(), 8);
-    }
 
     #[test]
     fn samples_and_liveness_map_to_inputs() {
