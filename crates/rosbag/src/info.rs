@@ -170,21 +170,21 @@ impl BagInfo {
     }
 }
 
-fn enum_name(v: &serde_yaml::Value, names: &[&str]) -> String {
+fn enum_name(v: &serde_yaml_ng::Value, names: &[&str]) -> String {
     match v {
-        serde_yaml::Value::Number(n) => n
+        serde_yaml_ng::Value::Number(n) => n
             .as_u64()
             .and_then(|i| names.get(i as usize))
             .map_or_else(|| "unknown".to_string(), |s| s.to_string()),
-        serde_yaml::Value::String(s) => s.clone(),
+        serde_yaml_ng::Value::String(s) => s.clone(),
         _ => "unknown".into(),
     }
 }
 
-fn duration(v: Option<&serde_yaml::Value>) -> QosDuration {
+fn duration(v: Option<&serde_yaml_ng::Value>) -> QosDuration {
     let get = |k: &str| {
         v.and_then(|d| d.get(k))
-            .and_then(serde_yaml::Value::as_i64)
+            .and_then(serde_yaml_ng::Value::as_i64)
             .unwrap_or(0)
     };
     QosDuration {
@@ -194,15 +194,15 @@ fn duration(v: Option<&serde_yaml::Value>) -> QosDuration {
 }
 
 /// Parse offered QoS profiles from rosbag2 YAML (a list, possibly given as a YAML string).
-pub fn parse_qos_profiles(v: &serde_yaml::Value) -> Result<Vec<QosProfile>, String> {
+pub fn parse_qos_profiles(v: &serde_yaml_ng::Value) -> Result<Vec<QosProfile>, String> {
     let owned;
     let v = match v {
-        serde_yaml::Value::String(s) if s.trim().is_empty() => return Ok(Vec::new()),
-        serde_yaml::Value::String(s) => {
+        serde_yaml_ng::Value::String(s) if s.trim().is_empty() => return Ok(Vec::new()),
+        serde_yaml_ng::Value::String(s) => {
             owned = crate::yaml::from_str(s).map_err(|e| e.to_string())?;
             &owned
         }
-        serde_yaml::Value::Null => return Ok(Vec::new()),
+        serde_yaml_ng::Value::Null => return Ok(Vec::new()),
         other => other,
     };
     let seq = v
@@ -223,7 +223,7 @@ pub fn parse_qos_profiles(v: &serde_yaml::Value) -> Result<Vec<QosProfile>, Stri
             if !p.is_mapping() {
                 return Err("a QoS profile is not a mapping".to_string());
             }
-            let g = |k: &str| p.get(k).cloned().unwrap_or(serde_yaml::Value::Null);
+            let g = |k: &str| p.get(k).cloned().unwrap_or(serde_yaml_ng::Value::Null);
             Ok(QosProfile {
                 history: enum_name(&g("history"), HISTORY),
                 depth: g("depth").as_u64().unwrap_or(0),
@@ -287,11 +287,11 @@ mod tests {
     fn qos_round_trip_and_numeric() {
         let p = vec![QosProfile::default(), QosProfile::best_effort()];
         let y = qos_profiles_yaml(&p, "");
-        let back = parse_qos_profiles(&serde_yaml::Value::String(y.clone())).unwrap();
+        let back = parse_qos_profiles(&serde_yaml_ng::Value::String(y.clone())).unwrap();
         assert_eq!(back, p);
         assert!(y.starts_with("- history: unknown\n  depth: 0\n  reliability: reliable\n"));
         let old = "- history: 3\n  depth: 4\n  reliability: 1\n  durability: 1\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false";
-        let q = parse_qos_profiles(&serde_yaml::Value::String(old.into())).unwrap();
+        let q = parse_qos_profiles(&serde_yaml_ng::Value::String(old.into())).unwrap();
         assert_eq!(q[0].history, "unknown");
         assert_eq!(q[0].reliability, "reliable");
         assert_eq!(q[0].durability, "transient_local");

@@ -198,7 +198,7 @@ struct DirMetadata {
     compression: Option<(String, String)>,
     ros_distro: Option<String>,
     /// topic -> (qos value, type hash)
-    topics: BTreeMap<String, (serde_yaml::Value, Option<String>)>,
+    topics: BTreeMap<String, (serde_yaml_ng::Value, Option<String>)>,
 }
 
 fn parse_metadata(text: &str, place: &Place) -> Result<DirMetadata> {
@@ -206,18 +206,18 @@ fn parse_metadata(text: &str, place: &Place) -> Result<DirMetadata> {
         place: place.clone(),
         cause: c,
     };
-    let doc: serde_yaml::Value = crate::yaml::from_str(text).map_err(|e| err(e.to_string()))?;
+    let doc: serde_yaml_ng::Value = crate::yaml::from_str(text).map_err(|e| err(e.to_string()))?;
     let info = doc.get("rosbag2_bagfile_information").unwrap_or(&doc);
     if !info.is_mapping() {
         return Err(err("not a mapping".into()));
     }
     let s = |k: &str| {
         info.get(k)
-            .and_then(serde_yaml::Value::as_str)
+            .and_then(serde_yaml_ng::Value::as_str)
             .map(str::to_string)
     };
     let files = match info.get("relative_file_paths") {
-        None | Some(serde_yaml::Value::Null) => Vec::new(),
+        None | Some(serde_yaml_ng::Value::Null) => Vec::new(),
         Some(v) => v
             .as_sequence()
             .ok_or_else(|| err("relative_file_paths is not a list".into()))?
@@ -232,22 +232,22 @@ fn parse_metadata(text: &str, place: &Place) -> Result<DirMetadata> {
     let mut topics = BTreeMap::new();
     if let Some(list) = info
         .get("topics_with_message_count")
-        .and_then(serde_yaml::Value::as_sequence)
+        .and_then(serde_yaml_ng::Value::as_sequence)
     {
         for t in list {
             let Some(tm) = t.get("topic_metadata") else {
                 continue;
             };
-            let Some(name) = tm.get("name").and_then(serde_yaml::Value::as_str) else {
+            let Some(name) = tm.get("name").and_then(serde_yaml_ng::Value::as_str) else {
                 continue;
             };
             let qos = tm
                 .get("offered_qos_profiles")
                 .cloned()
-                .unwrap_or(serde_yaml::Value::Null);
+                .unwrap_or(serde_yaml_ng::Value::Null);
             let hash = tm
                 .get("type_description_hash")
-                .and_then(serde_yaml::Value::as_str)
+                .and_then(serde_yaml_ng::Value::as_str)
                 .filter(|h| !h.is_empty())
                 .map(str::to_string);
             topics.insert(name.to_string(), (qos, hash));
@@ -481,14 +481,15 @@ impl Bag {
                             .get("offered_qos_profiles")
                             .cloned()
                             .unwrap_or_default();
-                        let qos = parse_qos_profiles(&serde_yaml::Value::String(qos_yaml.clone()))
-                            .map_err(|c| Error::Mcap {
-                                place: Place {
-                                    file: Some(file.clone()),
-                                    record: Some(RecordRef::Topic(ch.topic.clone())),
-                                },
-                                cause: format!("channel {id} offered_qos_profiles: {c}"),
-                            })?;
+                        let qos =
+                            parse_qos_profiles(&serde_yaml_ng::Value::String(qos_yaml.clone()))
+                                .map_err(|c| Error::Mcap {
+                                    place: Place {
+                                        file: Some(file.clone()),
+                                        record: Some(RecordRef::Topic(ch.topic.clone())),
+                                    },
+                                    cause: format!("channel {id} offered_qos_profiles: {c}"),
+                                })?;
                         let definition =
                             ch.schema
                                 .as_ref()
@@ -537,7 +538,7 @@ impl Bag {
                             end = end.max(hi);
                         }
                         total = total.saturating_add(count);
-                        let qos = parse_qos_profiles(&serde_yaml::Value::String(
+                        let qos = parse_qos_profiles(&serde_yaml_ng::Value::String(
                             t.offered_qos_profiles.clone(),
                         ))
                         .map_err(|c| Error::Sqlite {
@@ -577,8 +578,8 @@ impl Bag {
                         && !q.is_empty()
                     {
                         t.offered_qos_yaml = match qos {
-                            serde_yaml::Value::String(s) => s.clone(),
-                            other => serde_yaml::to_string(other).unwrap_or_default(),
+                            serde_yaml_ng::Value::String(s) => s.clone(),
+                            other => serde_yaml_ng::to_string(other).unwrap_or_default(),
                         };
                         t.offered_qos_profiles = q;
                     }

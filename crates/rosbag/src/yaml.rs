@@ -1,15 +1,15 @@
 //! A fast reader for the block-style YAML that rosbag2 writes (`metadata.yaml`, the `rosbag2`
 //! MCAP metadata record, channel `offered_qos_profiles`), used before falling back to
-//! `serde_yaml`: `serde_yaml` spends tens of microseconds on each of these small documents,
+//! `serde_yaml_ng`: `serde_yaml_ng` spends tens of microseconds on each of these small documents,
 //! which dominated opening a bag.
 //!
 //! [`parse`] accepts only a strict subset and returns `None` for anything else (then the caller
-//! uses `serde_yaml`): block mappings and sequences indented with spaces, `- key: value` items,
+//! uses `serde_yaml_ng`): block mappings and sequences indented with spaces, `- key: value` items,
 //! plain scalars made of `[A-Za-z0-9_./-]` that start with a letter, `/` or `_`, decimal
 //! integers without leading zeros, `true`/`false`, `~`/`null`, `""`/`''`, `[]` and `{}`. On that
-//! subset the result equals `serde_yaml::from_str` (a test checks every real bag's YAML).
+//! subset the result equals `serde_yaml_ng::from_str` (a test checks every real bag's YAML).
 
-use serde_yaml::{Mapping, Value};
+use serde_yaml_ng::{Mapping, Value};
 
 /// Parse `text` if it is in the subset; `None` otherwise.
 pub(crate) fn parse(text: &str) -> Option<Value> {
@@ -40,7 +40,7 @@ fn is_item(content: &str) -> bool {
     content == "-" || content.starts_with("- ")
 }
 
-/// Nesting deeper than this is left to serde_yaml (and its recursion limit).
+/// Nesting deeper than this is left to serde_yaml_ng (and its recursion limit).
 const MAX_DEPTH: usize = 32;
 
 fn block(lines: &mut [(usize, &str)], i: &mut usize, indent: usize, depth: usize) -> Option<Value> {
@@ -190,11 +190,11 @@ fn scalar(s: &str) -> Option<Value> {
     })
 }
 
-/// `parse`, else `serde_yaml`.
-pub(crate) fn from_str(text: &str) -> Result<Value, serde_yaml::Error> {
+/// `parse`, else `serde_yaml_ng`.
+pub(crate) fn from_str(text: &str) -> Result<Value, serde_yaml_ng::Error> {
     match parse(text) {
         Some(v) => Ok(v),
-        None => serde_yaml::from_str(text),
+        None => serde_yaml_ng::from_str(text),
     }
 }
 
@@ -204,12 +204,12 @@ mod tests {
 
     fn same(text: &str) {
         let fast = parse(text).unwrap_or_else(|| panic!("not in the subset:\n{text}"));
-        let slow: Value = serde_yaml::from_str(text).unwrap();
+        let slow: Value = serde_yaml_ng::from_str(text).unwrap();
         assert_eq!(fast, slow, "{text}");
     }
 
     #[test]
-    fn subset_matches_serde_yaml() {
+    fn subset_matches_serde_yaml_ng() {
         same("a: 1\nb:\n  c: x\n  d: -3\ne:\n- 1\n- 2\nf: []\ng: \"\"\nh: ~\ni: true\n");
         same(
             "- history: keep_last\n  depth: 10\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n- history: unknown\n  depth: 0\n",
@@ -247,10 +247,10 @@ mod tests {
     }
 
     /// Every YAML document of the real bags (metadata.yaml, rosbag2 MCAP metadata records,
-    /// channel QoS): where the fast reader accepts it, it equals serde_yaml; the Mumble bags'
+    /// channel QoS): where the fast reader accepts it, it equals serde_yaml_ng; the Mumble bags'
     /// documents are all in the subset (so the fast path is the one that runs there).
     #[test]
-    fn real_bag_yaml_matches_serde_yaml() {
+    fn real_bag_yaml_matches_serde_yaml_ng() {
         let shared = std::env::var_os("STE_SHARED_DIR")
             .map(std::path::PathBuf::from)
             .unwrap_or_else(|| {
@@ -289,7 +289,7 @@ mod tests {
         }
         let (mut fast, mut mumble_slow) = (0, 0);
         for (p, text) in &docs {
-            let Ok(slow) = serde_yaml::from_str::<Value>(text) else {
+            let Ok(slow) = serde_yaml_ng::from_str::<Value>(text) else {
                 continue;
             };
             match parse(text) {
