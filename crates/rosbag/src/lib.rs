@@ -55,8 +55,15 @@
 //! - write sqlite3 bags, or split output into several files;
 //! - read zstd file-compressed `.db3.zstd` files (`.mcap.zstd` is read into memory);
 //! - decode `ros2idl` schemas, XCDR2 or parameter-list CDR;
-//! - validate the MCAP data-section or summary CRCs (every chunk's uncompressed CRC is checked
-//!   when its header has one, on every read path; CRC 0 means "none", as in the MCAP spec).
+//! - check the data-section CRC of a file read through its summary (every byte that path uses
+//!   is covered by a chunk CRC or the summary CRC instead).
+//!
+//! # CRCs
+//! A CRC of 0 means "not computed" (MCAP spec); every other one is checked and a mismatch is
+//! an error naming the file and record: every chunk's uncompressed CRC on every read path, the
+//! footer's summary CRC on open (a corrupt summary is an error, not a reason to scan), and the
+//! DataEnd data-section CRC whenever the data section is scanned (files without a usable
+//! summary, such as unchunked ones).
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 // Errors carry the file path, record and cause by value (the one error type of the crate);
