@@ -42,6 +42,141 @@ pub struct BenchArgs {
     /// Load repetitions (warm load and each pass: median).
     #[arg(long, default_value_t = 5)]
     load_reps: usize,
+    /// Realistic-recall mode (`scripts/bench-kg-realistic`): held-out query embeddings
+    /// `.npy` [Q, D]; the first `--tune` rows choose `nprobe`, the rest are timed.
+    #[arg(long, requires = "truth_npy")]
+    queries_npy: Option<PathBuf>,
+    /// Exact top-K node ids of every query, `.npy` [Q, K] (float32), from an independent exact
+    /// search (FAISS `IndexFlatIP` over the f32 embeddings).
+    #[arg(long)]
+    truth_npy: Option<PathBuf>,
+    /// Queries of the tuning split (realistic mode).
+    #[arg(long, default_value_t = 500)]
+    tune: usize,
+    /// Recall@K the tuning split must reach to pick `nprobe` (realistic mode).
+    #[arg(long, default_value_t = 0.99)]
+    target_recall: f64,
+    /// Also write the realistic-mode results as one JSON object here.
+    #[arg(long)]
+    json_out: Option<PathBuf>,
+}
+
+/// Probe counts tried on the tuning split (realistic mode).
+const REAL_NPROBE: &[usize] = &[1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256];
+
+fn recall_of(kg: &Kg, qs: &[Vec<f32>], truth: &[Vec<u32>], k: usize, s: Search) -> Result<f64> {
+    let mut hit = 0usize;
+    for (q, t) in qs.iter().zip(truth) {
+        let h = ste_kg::top_k(kg, q, k, s)?;
+        hit += h.iter().filter(|x| t.contains(&x.id)).count();
+    }
+    Ok(hit as f64 / (k * qs.len()).max(1) as f64)
+}
+
+/// Held-out queries on a KG of real sentences: `nprobe` chosen on the tuning split (smallest
+/// reaching `--target-recall`), then recall and per-query latency on the test split, one
+/// query at a time (the thread count is the caller's: pin with `taskset -c 0`).
+fn realistic(a: &BenchArgs, qpath: &Path) -> Result<()> {
+    let kg = Kg::open(&a.kg)?;
+    let tp = a.truth_npy.as_ref().context("--truth-npy is required")?;
+    let q = ste_kg::build::read_npy(qpath)?;
+    let t = ste_kg::build::read_npy(tp)?;
+    anyhow::ensure!(
+        q.cols == kg.text_dim(),
+        "queries have {} columns, the KG's text dim is {}",
+        q.cols,
+        kg.text_dim()
+    );
+    anyhow::ensure!(
+        t.rows == q.rows && t.cols >= a.k,
+        "truth is [{}, {}], need [{}, >= {}]",
+        t.rows,
+        t.cols,
+        q.rows,
+        a.k
+    );
+    anyhow::ensure!(a.tune < q.rows, "--tune {} leaves no test queries", a.tune);
+    let qs: Vec<Vec<f32>> = q.data.chunks(q.cols).map(<[f32]>::to_vec).collect();
+    let truth: Vec<Vec<u32>> = t
+        .data
+        .chunks(t.cols)
+        .map(|r| r[..a.k].iter().map(|&x| x as u32).collect())
+        .collect();
+    let (tq, xq) = qs.split_at(a.tune);
+    let (tt, xt) = truth.split_at(a.tune);
+    let lists = kg.ivf().map_or(0, |v| v.lists);
+    let mut tuning = Vec::new();
+    let mut chosen = None;
+    if lists > 0 {
+        for &np in REAL_NPROBE.iter().filter(|&&n| n <= lists) {
+            let r = recall_of(&kg, tq, tt, a.k, Search::Ivf { nprobe: np })?;
+            tuning.push((np, r));
+            if r >= a.target_recall {
+                chosen = Some(np);
+                break;
+            }
+        }
+    }
+    let time = |s: Search| -> Result<(f64, f64, f64, f64)> {
+        for q in xq.iter().take(50) {
+            std::hint::black_box(ste_kg::top_k(&kg, q, a.k, s)?); // warm-up
+        }
+        let mut tt = Vec::with_capacity(xq.len());
+        let mut hit = 0usize;
+        for (q, t) in xq.iter().zip(xt) {
+            let t0 = Instant::now();
+            let h = ste_kg::top_k(&kg, q, a.k, s)?;
+            tt.push(t0.elapsed());
+            hit += h.iter().filter(|x| t.contains(&x.id)).count();
+        }
+        let mean = tt.iter().map(Duration::as_secs_f64).sum::<f64>() / tt.len() as f64 * 1e3;
+        let recall = hit as f64 / (a.k * xq.len()) as f64;
+        Ok((recall, pct(&mut tt, 0.5), pct(&mut tt, 0.99), mean))
+    };
+    let exact = time(Search::Exact)?;
+    let ivf = match chosen {
+        Some(np) => Some((np, time(Search::Ivf { nprobe: np })?)),
+        None => None,
+    };
+    println!(
+        "ours: {} nodes, {} lists, {} tuning / {} test queries, K = {}, load average {}",
+        kg.num_nodes(),
+        lists,
+        tq.len(),
+        xq.len(),
+        a.k,
+        load_avg()
+    );
+    println!(
+        "tuning (recall@{} per nprobe): {}",
+        a.k,
+        tuning
+            .iter()
+            .map(|(n, r)| format!("{n}: {r:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "| ours (ste-kg), exact f16 scan | test recall@{} {:.4} | {:.3} ms | {:.3} ms | {:.3} ms |",
+        a.k, exact.0, exact.1, exact.2, exact.3
+    );
+    if let Some((np, r)) = ivf {
+        println!(
+            "| ours (ste-kg), IVF {lists} lists int8 + re-rank, nprobe {np} (tuned) | test recall@{} {:.4} | {:.3} ms | {:.3} ms | {:.3} ms |",
+            a.k, r.0, r.1, r.2, r.3
+        );
+    }
+    if let Some(out) = &a.json_out {
+        let j = serde_json::json!({
+            "nodes": kg.num_nodes(), "lists": lists, "k": a.k,
+            "tune": tq.len(), "test": xq.len(), "target_recall": a.target_recall,
+            "tuning": tuning,
+            "exact": {"recall": exact.0, "p50_ms": exact.1, "p99_ms": exact.2, "mean_ms": exact.3},
+            "ivf": ivf.map(|(np, r)| serde_json::json!({"nprobe": np, "recall": r.0, "p50_ms": r.1, "p99_ms": r.2, "mean_ms": r.3})),
+        });
+        std::fs::write(out, serde_json::to_string_pretty(&j)?)?;
+    }
+    Ok(())
 }
 
 fn pct(v: &mut [Duration], p: f64) -> f64 {
@@ -103,6 +238,9 @@ impl Row {
 
 /// Runs the benchmark.
 pub fn run(a: &BenchArgs) -> Result<()> {
+    if let Some(q) = &a.queries_npy {
+        return realistic(a, q);
+    }
     let la0 = load_avg();
     let file_mb = std::fs::metadata(&a.kg)?.len() as f64 / 1e6;
     let mut rows: Vec<Row> = Vec::new();
@@ -327,13 +465,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         pct(&mut t_plain, 0.99)
     ));
     row(format!(
-        "| coarse top-{} exact (f16 rows, AVX2/F16C) | {:.3} ms | {:.3} ms | 3.92 ms (incl. encoding) | <= 1 ms |",
+        "| coarse top-{} exact (f16 rows, AVX2/F16C) | {:.3} ms | {:.3} ms | 3.92 ms (contents unstated) | <= 1 ms |",
         a.k,
         exact50,
         pct(&mut t_exact, 0.99)
     ));
     row(format!(
-        "| coarse full, exact (top-{} + BFS + subgraph) | {:.3} ms | {:.3} ms | 3.92 ms | <= 1 ms |",
+        "| coarse full, exact (top-{} + BFS + subgraph; no text encoding) | {:.3} ms | {:.3} ms | 3.92 ms (contents unstated) | <= 1 ms |",
         a.k,
         pct(&mut t_coarse, 0.5),
         pct(&mut t_coarse, 0.99)
@@ -396,7 +534,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let mean_sub = subs.iter().map(|s| s.nodes.len()).sum::<usize>() as f64 / subs.len() as f64;
     let def_p50 = pct(&mut tc, 0.5);
     row(format!(
-        "| coarse full, library default {:?} (top-{} + BFS + subgraph, mean {mean_sub:.1} nodes), recall@{} = {def_recall:.4} | {def_p50:.3} ms | {:.3} ms | 3.92 ms | <= 1 ms |",
+        "| coarse full, library default {:?} (top-{} + BFS + subgraph, mean {mean_sub:.1} nodes; no text encoding), recall@{} = {def_recall:.4} | {def_p50:.3} ms | {:.3} ms | 3.92 ms (contents unstated) | <= 1 ms |",
         cp.search,
         a.k,
         a.k,
@@ -515,14 +653,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                 }
             }
             row(format!(
-                "| text encoding, all-MiniLM-L6-v2 (tract, 1 thread), {} demo instructions x {} | {:.2} ms | {:.2} ms | (inside 3.92 ms) | |",
+                "| text encoding, all-MiniLM-L6-v2 (tract, 1 thread), {} demo instructions x {} | {:.2} ms | {:.2} ms | not reported separately | |",
                 ins.len(),
                 rounds - 1,
                 pct(&mut t_enc, 0.5),
                 pct(&mut t_enc, 0.99)
             ));
             row(format!(
-                "| coarse full incl. encoding (encode + default search + BFS + subgraph) | {:.2} ms | {:.2} ms | 3.92 ms | |",
+                "| coarse full incl. encoding (encode + default search + BFS + subgraph) | {:.2} ms | {:.2} ms | 3.92 ms (contents unstated) | |",
                 pct(&mut t_all, 0.5),
                 pct(&mut t_all, 0.99)
             ));
@@ -559,7 +697,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
     }
     println!(
-        "fine vs paper: {:.0}x faster (episode p50); coarse full default vs paper: {:.1}x faster (p50, without encoding)",
+        "fine vs paper: {:.0}x faster (episode p50); coarse full default without text encoding: {:.1}x under the paper's 3.92 ms, whose contents (encoding or not) the paper does not state",
         0.02 / (pct(&mut t_ep, 0.5)),
         3.92 / def_p50
     );

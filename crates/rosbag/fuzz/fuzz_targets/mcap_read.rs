@@ -6,6 +6,18 @@ use libfuzzer_sys::fuzz_target;
 use ste_rosbag::{Bag, Filter};
 
 fuzz_target!(|data: &[u8]| {
+    read(data);
+    // Seeds with a summary CRC would otherwise stop at the CRC check after almost every
+    // mutation (issue 10): also read the same bytes with the footer's CRC zeroed ("none").
+    let n = data.len();
+    if n >= 45 && data[n - 37] == 0x02 && data[n - 12..n - 8] != [0; 4] {
+        let mut d = data.to_vec();
+        d[n - 12..n - 8].fill(0);
+        read(&d);
+    }
+});
+
+fn read(data: &[u8]) {
     let Ok(bag) = Bag::from_mcap_bytes("fuzz.mcap", data.to_vec()) else { return };
     let _ = bag.info();
     let Ok(it) = bag.messages(&Filter::all()) else { return };
@@ -34,4 +46,4 @@ fuzz_target!(|data: &[u8]| {
             }
         }
     }
-});
+}
