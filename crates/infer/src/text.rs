@@ -191,6 +191,44 @@ impl TextEncoder {
     }
 }
 
+impl TextEncoder {
+    /// Token-level embeddings of `text` (for the policy's augmented instruction): the BERT
+    /// `last_hidden_state` rows `[CLS] … [SEP]` (not pooled, not normalised), as `(values, tokens)` with
+    /// `values.len() == tokens * 384`. Same tokenization and edge cases as [`encode`](Self::encode).
+    pub fn encode_tokens(&self, text: &str) -> Result<(Vec<f32>, usize), InferError> {
+        if text.trim().is_empty() {
+            return Err(InferError::EmptyText);
+        }
+        let (ids, mask, types) = self.tokenize(text)?;
+        if ids.len() <= 2 {
+            return Err(InferError::EmptyText);
+        }
+        let n = ids.len();
+        let to_i64 = |v: &[u32]| v.iter().map(|&x| i64::from(x)).collect::<Vec<_>>();
+        let mut out = self.model.run(&[
+            Tensor::i64(vec![1, n], to_i64(&ids)),
+            Tensor::i64(vec![1, n], to_i64(&mask)),
+            Tensor::i64(vec![1, n], to_i64(&types)),
+        ])?;
+        let bad_out = |reason: String| InferError::Output {
+            origin: self.model.origin().to_owned(),
+            name: "last_hidden_state".to_owned(),
+            reason,
+        };
+        let hidden = out.pop().ok_or_else(|| bad_out("missing".to_owned()))?;
+        if hidden.shape != [1, n, MINILM_DIM] {
+            return Err(bad_out(format!(
+                "shape {:?}, expected [1, {n}, {MINILM_DIM}]",
+                hidden.shape
+            )));
+        }
+        match hidden.data {
+            crate::engine::TensorData::F32(v) => Ok((v, n)),
+            crate::engine::TensorData::I64(_) => Err(bad_out("not f32".to_owned())),
+        }
+    }
+}
+
 /// Mean of the rows of `hidden` (`[tokens, dim]`, row-major) weighted by `mask`, then L2-normalised.
 ///
 /// Matches sentence-transformers: the divisor is clamped at 1e-9 and the norm at 1e-12.
