@@ -44,3 +44,70 @@ collision_gate:
     # polygons: ["Stop"]
     # Stop: {type: polygon, points: "[[0.45, 0.32], [0.45, -0.32], [-0.4, -0.32], [-0.4, 0.32]]", action_type: stop, min_points: 1}
     polygons: []
+
+# The STE-VLN navigator (nodes/navigator, README there). Nav2-style names; every key is declared
+# and validated at start (an unknown key or a bad value names the parameter, file and line).
+navigator:
+  ros__parameters:
+    base_frame_id: "base_footprint"
+    odom_frame_id: "odom"
+    map_frame_id: "map"                 # /goal_pose is in map once a map -> odom transform exists
+    instruction_topic: "instruction"    # std_msgs/String, reliable
+    color_topic: "camera/camera/color/image_raw"
+    depth_topic: "camera/camera/aligned_depth_to_color/image_raw"
+    camera_info_topic: "camera/camera/color/camera_info"
+    use_compressed_images: false        # true: <color_topic>/compressed
+    scan_topic: "scan"
+    odom_topic: "odom"
+    goal_pose_topic: "goal_pose"
+    status_topic: "ste_vln/status"
+    knowledge_topic: "ste_vln/knowledge"
+    markers_topic: "ste_vln/markers"
+    diagnostics_topic: "diagnostics"
+    cmd_vel_topic: "cmd_vel_nav"        # copy of the intent for Nav2's collision_monitor users
+    publish_cmd_vel: false
+    action_name: "navigate_instruction"
+    goal_output: "intent"               # intent: drive through collision_gate; nav2: NavigateToPose goals
+    nav2_action_name: "navigate_to_pose"
+    navigator_intent_service: "ste_vln/navigator/intent"   # = collision_gate's
+    kg_file: "data/demo_kg/demo.kg"
+    text_encoder_dir: ""                # empty: the model cache of scripts/fetch_models.sh
+    policy_dir: ""                      # empty: the knowledge-guided baseline
+    coarse_top_k: 5
+    coarse_max_depth: 8
+    coarse_max_nodes: 64
+    fine_top_n: 3
+    augment_events: 2                   # the paper's best mix: 2 events + 1 scene
+    augment_scenes: 1
+    panorama_mode: "rotate"             # rotate | forward
+    panorama_views: 12
+    panorama_view_spacing: 0.5235987755982988   # rad (30 deg)
+    panorama_capture_tolerance: 0.13    # rad
+    forward_candidates: 7
+    forward_candidate_spread: 3.0       # rad
+    camera_half_fov: 0.76               # rad (D435 colour: 87 deg)
+    max_vel_x: 0.26                     # m/s   (vendor's Nav2 tuning)
+    max_vel_theta: 0.4                  # rad/s (0.4-0.6)
+    min_vel_theta: 0.1                  # rad/s
+    acc_lim_x: 0.2                      # m/s^2
+    acc_lim_theta: 0.2                  # rad/s^2
+    heading_gain: 1.5
+    rotate_in_place_angle: 0.6          # rad
+    xy_goal_tolerance: 0.15             # m
+    waypoint_timeout: 30.0              # s
+    min_waypoint_distance: 0.3          # m
+    max_waypoint_distance: 3.0          # m
+    obstacle_clearance: 0.1             # m
+    robot_half_width: 0.27              # m (0.540 / 2)
+    robot_front: 0.352                  # m (0.704 / 2)
+    laser_x: 0.285                      # m, laser_frame in base_footprint
+    laser_y: -0.002
+    laser_yaw: 0.0
+    max_steps: 40
+    time_budget: 300.0                  # s
+    control_period: 0.05                # s: intent/heartbeat at 20 Hz (gate's navigator_timeout 0.5 s)
+    status_period: 1.0                  # s
+    camera_timeout: 1.0                 # s
+    odom_timeout: 0.5                   # s
+    tf_timeout: 1.0                     # s
+    tf_jump_threshold: 0.5              # m or rad

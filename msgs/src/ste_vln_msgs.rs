@@ -15,7 +15,7 @@ use crate::std_msgs::Header;
 pub struct NavigatorStatus {
     /// stamp: when this status was produced.
     pub header: Header,
-    /// One of [`NavigatorStatus::IDLE`] .. [`NavigatorStatus::FAILED`].
+    /// One of [`NavigatorStatus::IDLE`] .. [`NavigatorStatus::MOVING`].
     pub state: u8,
     /// The instruction being executed (empty when idle).
     pub instruction: String,
@@ -44,6 +44,12 @@ impl NavigatorStatus {
     pub const STOPPED: u8 = 4;
     /// Gave up; `message` says why.
     pub const FAILED: u8 = 5;
+    /// Capturing the panorama (rotating in place, or one forward view).
+    pub const OBSERVING: u8 = 6;
+    /// Fine retrieval, instruction augmentation and the policy step.
+    pub const DECIDING: u8 = 7;
+    /// Driving to `goal`, the waypoint of the last decision.
+    pub const MOVING: u8 = 8;
 }
 
 /// `ste_vln_msgs/msg/KnowledgeEvent`: one YE-KG node as retrieved.

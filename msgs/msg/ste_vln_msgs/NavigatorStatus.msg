@@ -8,6 +8,9 @@ uint8 NAVIGATING=2  # running the policy and driving toward `goal`
 uint8 ARRIVED=3     # the policy chose STOP: the instruction is done
 uint8 STOPPED=4     # halted before arriving (cancelled, or blocked by the collision gate)
 uint8 FAILED=5      # gave up; `message` says why
+uint8 OBSERVING=6   # capturing the panorama (rotating in place, or one forward view)
+uint8 DECIDING=7    # fine retrieval, instruction augmentation and the policy step
+uint8 MOVING=8      # driving to `goal`, the waypoint of the last decision
 
 # stamp: when this status was produced; frame_id: unused (see goal.header).
 std_msgs/Header header

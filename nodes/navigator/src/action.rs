@@ -1,0 +1,363 @@
+//! The ROS 2 actions of the live node, on ros2-client directly (the node runtime offers no
+//! actions): the `navigate_instruction` server (`ste_vln_msgs/action/NavigateInstruction`,
+//! text in `msgs/action/ste_vln_msgs/`) and, with `goal_output: nav2`, a Nav2
+//! `nav2_msgs/action/NavigateToPose` client (Jazzy layout, `msgs/action/nav2_msgs/`).
+//!
+//! They run on a thread of their own with their own DDS participant and a node named
+//! `<navigator>_actions` in the navigator's namespace; goals, cancels and Nav2 results go to the
+//! core's input queue, the core's [`ActionEvent`]s and [`Nav2Request`]s come back on a channel.
+
+use std::collections::BTreeMap;
+use std::pin::Pin;
+
+use futures::stream::FuturesUnordered;
+use futures::{FutureExt, StreamExt};
+use ros2_client::action::{
+    ActionClientQosPolicies, ActionServerQosPolicies, AsyncActionServer, ExecutingGoalHandle,
+    GoalEndStatus, GoalId, GoalStatusEnum,
+};
+use ros2_client::{
+    ActionTypeName, Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile,
+    ServiceMapping,
+};
+use serde::{Deserialize, Serialize};
+use ste_msgs::builtin_interfaces::Duration as RosDuration;
+use ste_msgs::geometry_msgs::PoseStamped;
+
+use crate::core::{ActionEvent, Input, Nav2Request};
+
+/// `NavigateInstruction` goal.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateInstructionGoal {
+    /// The instruction.
+    pub instruction: String,
+}
+/// `NavigateInstruction` result.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateInstructionResult {
+    /// Arrived.
+    pub success: bool,
+    /// Why it ended.
+    pub reason: String,
+}
+/// `NavigateInstruction` feedback.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateInstructionFeedback {
+    /// NavigatorStatus state code.
+    pub state: u8,
+    /// Decision step.
+    pub step: u32,
+    /// Distance to the waypoint [m].
+    pub distance_to_goal: f64,
+    /// Top retrieved event.
+    pub top_event: String,
+}
+/// Nav2 `NavigateToPose` goal.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateToPoseGoal {
+    /// Target.
+    pub pose: PoseStamped,
+    /// Behaviour tree XML path (empty: Nav2's default).
+    pub behavior_tree: String,
+}
+/// Nav2 `NavigateToPose` result (Iron and later).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateToPoseResult {
+    /// 0 = none.
+    pub error_code: u16,
+    /// Error text.
+    pub error_msg: String,
+}
+/// Nav2 `NavigateToPose` feedback.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigateToPoseFeedback {
+    /// Robot pose.
+    pub current_pose: PoseStamped,
+    /// Elapsed.
+    pub navigation_time: RosDuration,
+    /// ETA.
+    pub estimated_time_remaining: RosDuration,
+    /// Recoveries run.
+    pub number_of_recoveries: i16,
+    /// Distance left [m].
+    pub distance_remaining: f32,
+}
+impl ros2_client::Message for NavigateInstructionGoal {}
+impl ros2_client::Message for NavigateInstructionResult {}
+impl ros2_client::Message for NavigateInstructionFeedback {}
+impl ros2_client::Message for NavigateToPoseGoal {}
+impl ros2_client::Message for NavigateToPoseResult {}
+impl ros2_client::Message for NavigateToPoseFeedback {}
+
+/// What the core sends to the action thread.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ToActions {
+    /// Feedback or a result of `navigate_instruction`.
+    Event(ActionEvent),
+    /// A Nav2 goal or cancel.
+    Nav2(Nav2Request),
+}
+
+/// Names for the action thread.
+#[derive(Debug, Clone)]
+pub struct ActionConfig {
+    /// Navigator node name (the action node is `<name>_actions`).
+    pub node_name: String,
+    /// Namespace.
+    pub namespace: String,
+    /// `navigate_instruction` server name.
+    pub action_name: String,
+    /// Nav2 action name, when `goal_output: nav2`.
+    pub nav2_action_name: Option<String>,
+}
+
+fn reliable() -> QosProfile {
+    use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+    QosProfile {
+        reliability: Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        },
+        durability: Durability::Volatile,
+        history: History::KeepLast { depth: 10 },
+        ..QosProfile::subscription_default()
+    }
+}
+
+fn status_qos() -> QosProfile {
+    use ros2_client::qos::Durability;
+    QosProfile {
+        durability: Durability::TransientLocal,
+        ..reliable()
+    }
+}
+
+fn name(n: &str) -> anyhow::Result<Name> {
+    let n = if n.starts_with('/') {
+        n.to_string()
+    } else {
+        format!("/{n}")
+    };
+    let (ns, base) = n.rsplit_once('/').unwrap_or(("", &n));
+    let ns = if ns.is_empty() { "/" } else { ns };
+    Name::new(ns, base).map_err(|e| anyhow::anyhow!("action name `{n}`: {e:?}"))
+}
+
+fn key(g: &GoalId) -> [u8; 16] {
+    *g.uuid.as_bytes()
+}
+
+type Pending<'a> = Pin<Box<dyn std::future::Future<Output = Done> + 'a>>;
+
+enum Done {
+    ResultSent,
+    Nav2Accepted(Option<GoalId>, u64),
+    Nav2Finished(bool, String, u64),
+}
+
+/// Starts the action thread. Returns when the server exists (or failed to start).
+pub fn spawn(
+    cfg: ActionConfig,
+    to_core: async_channel::Sender<Input>,
+    from_core: async_channel::Receiver<ToActions>,
+) -> anyhow::Result<std::thread::JoinHandle<()>> {
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+    let h = std::thread::Builder::new()
+        .name("navigator-actions".into())
+        .spawn(move || {
+            if let Err(e) = run(cfg, to_core, from_core, &ready_tx) {
+                let _ = ready_tx.send(Err(format!("{e:#}")));
+            }
+        })?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(h),
+        Ok(Err(e)) => Err(anyhow::anyhow!("action server: {e}")),
+        Err(_) => Err(anyhow::anyhow!("action thread ended at start")),
+    }
+}
+
+fn run(
+    cfg: ActionConfig,
+    to_core: async_channel::Sender<Input>,
+    from_core: async_channel::Receiver<ToActions>,
+    ready: &std::sync::mpsc::Sender<Result<(), String>>,
+) -> anyhow::Result<()> {
+    let domain = ste_node::domain_id_from_env()?;
+    let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
+        .map_err(|e| anyhow::anyhow!("DDS participant: {e:?}"))?;
+    let node_name = NodeName::new(&cfg.namespace, &format!("{}_actions", cfg.node_name))
+        .map_err(|e| anyhow::anyhow!("node name: {e:?}"))?;
+    let mut node = ctx
+        .new_node(
+            node_name,
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .map_err(|e| anyhow::anyhow!("action node: {e:?}"))?;
+    let sqos = ActionServerQosPolicies {
+        goal_service: reliable(),
+        result_service: reliable(),
+        cancel_service: reliable(),
+        feedback_publisher: reliable(),
+        status_publisher: status_qos(),
+    };
+    let server = node
+        .create_action_server::<NavigateInstructionGoal, NavigateInstructionResult, NavigateInstructionFeedback>(
+            ServiceMapping::Enhanced,
+            &name(&cfg.action_name)?,
+            &ActionTypeName::new("ste_vln_msgs", "NavigateInstruction"),
+            sqos,
+        )
+        .map_err(|e| anyhow::anyhow!("creating action server `{}`: {e:?}", cfg.action_name))?;
+    let server = AsyncActionServer::new(server);
+    let nav2 = match &cfg.nav2_action_name {
+        Some(n) => Some(
+            node.create_action_client::<NavigateToPoseGoal, NavigateToPoseResult, NavigateToPoseFeedback>(
+                ServiceMapping::Enhanced,
+                &name(n)?,
+                &ActionTypeName::new("nav2_msgs", "NavigateToPose"),
+                ActionClientQosPolicies {
+                    goal_service: reliable(),
+                    result_service: reliable(),
+                    cancel_service: reliable(),
+                    feedback_subscription: reliable(),
+                    status_subscription: status_qos(),
+                },
+            )
+            .map_err(|e| anyhow::anyhow!("creating Nav2 action client `{n}`: {e:?}"))?,
+        ),
+        None => None,
+    };
+    let spinner = node
+        .spinner()
+        .map_err(|e| anyhow::anyhow!("spinner: {e:?}"))?;
+    let _ = ready.send(Ok(()));
+    tracing::info!(action = %cfg.action_name, nav2 = ?cfg.nav2_action_name, "action server ready");
+
+    smol::block_on(async {
+        let spin = smol::spawn(spinner.spin());
+        let mut goals: BTreeMap<[u8; 16], ExecutingGoalHandle<NavigateInstructionGoal>> =
+            BTreeMap::new();
+        let mut pending: FuturesUnordered<Pending<'_>> = FuturesUnordered::new();
+        // the Nav2 goal of the current waypoint, and a generation counter so that a late
+        // answer for a replaced goal is ignored
+        let mut nav2_goal: Option<GoalId> = None;
+        let mut nav2_gen = 0u64;
+        loop {
+            futures::select! {
+                g = server.receive_new_goal().fuse() => {
+                    let Ok(handle) = g else { continue };
+                    let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
+                    let id = key(&handle.goal_id());
+                    let accepted = match server.accept_goal(handle).await {
+                        Ok(a) => a,
+                        Err(e) => { tracing::warn!(?e, "cannot accept goal"); continue; }
+                    };
+                    match server.start_executing_goal(accepted).await {
+                        Ok(exec) => {
+                            goals.insert(id, exec);
+                            if to_core.send(Input::Goal { id, instruction: goal.instruction }).await.is_err() {
+                                break;
+                            }
+                        }
+                        Err(e) => tracing::warn!(?e, "cannot execute goal"),
+                    }
+                }
+                c = server.receive_cancel_request().fuse() => {
+                    let Ok(ch) = c else { continue };
+                    let ids: Vec<GoalId> = ch.goals().filter(|g| goals.contains_key(&key(g))).collect();
+                    let _ = server.respond_to_cancel_requests(&ch, ids.iter().copied()).await;
+                    for g in ids {
+                        let _ = to_core.send(Input::CancelGoal(key(&g))).await;
+                    }
+                }
+                m = from_core.recv().fuse() => {
+                    let Ok(m) = m else { break };
+                    match m {
+                        ToActions::Event(ActionEvent::Feedback { id, state, step, distance_to_goal, top_event }) => {
+                            if let Some(h) = goals.get(&id) {
+                                let _ = server.publish_feedback(h.clone(), NavigateInstructionFeedback {
+                                    state, step, distance_to_goal, top_event,
+                                }).await;
+                            }
+                        }
+                        ToActions::Event(ActionEvent::Result { id, success, reason }) => {
+                            if let Some(h) = goals.remove(&id) {
+                                let status = if success {
+                                    GoalEndStatus::Succeeded
+                                } else if reason.contains("cancelled") {
+                                    GoalEndStatus::Canceled
+                                } else {
+                                    GoalEndStatus::Aborted
+                                };
+                                let srv = &server;
+                                pending.push(Box::pin(async move {
+                                    let _ = srv.send_result_response(h, status, NavigateInstructionResult { success, reason }).await;
+                                    Done::ResultSent
+                                }));
+                            }
+                        }
+                        ToActions::Nav2(req) => {
+                            let Some(client) = nav2.as_ref() else { continue };
+                            if let Some(old) = nav2_goal.take() {
+                                let _ = client.async_cancel_goal(old, ros2_client::builtin_interfaces::Time::ZERO).await;
+                            }
+                            nav2_gen += 1;
+                            if let Nav2Request::Send(pose) = req {
+                                let gen_ = nav2_gen;
+                                pending.push(Box::pin(async move {
+                                    match client.async_send_goal(NavigateToPoseGoal { pose, behavior_tree: String::new() }).await {
+                                        Ok((gid, r)) if r.accepted => Done::Nav2Accepted(Some(gid), gen_),
+                                        _ => Done::Nav2Accepted(None, gen_),
+                                    }
+                                }));
+                            }
+                        }
+                    }
+                }
+                d = pending.select_next_some() => {
+                    match d {
+                        Done::ResultSent => {}
+                        Done::Nav2Accepted(None, g) if g == nav2_gen => {
+                            let _ = to_core.send(Input::Nav2Result { success: false, reason: "NavigateToPose goal rejected or not answered".into() }).await;
+                        }
+                        Done::Nav2Accepted(Some(gid), g) if g == nav2_gen => {
+                            nav2_goal = Some(gid);
+                            if let Some(client) = nav2.as_ref() {
+                                let tx = to_core.clone();
+                                pending.push(Box::pin(async move {
+                                    // follow the feedback until the result arrives
+                                    let mut fb = Box::pin(client.feedback_stream(gid).fuse());
+                                    let mut res = Box::pin(client.async_request_result(gid).fuse());
+                                    loop {
+                                        futures::select! {
+                                            f = fb.next() => {
+                                                if let Some(Ok(f)) = f {
+                                                    let _ = tx.send(Input::Nav2Feedback { distance_remaining: f64::from(f.distance_remaining) }).await;
+                                                }
+                                            }
+                                            r = res => {
+                                                return match r {
+                                                    Ok((GoalStatusEnum::Succeeded, _)) => Done::Nav2Finished(true, String::new(), g),
+                                                    Ok((s, r)) => Done::Nav2Finished(false, format!("{s:?}: {} {}", r.error_code, r.error_msg), g),
+                                                    Err(e) => Done::Nav2Finished(false, format!("{e:?}"), g),
+                                                };
+                                            }
+                                        }
+                                    }
+                                }));
+                            }
+                        }
+                        Done::Nav2Finished(ok, why, g) if g == nav2_gen => {
+                            nav2_goal = None;
+                            let _ = to_core.send(Input::Nav2Result { success: ok, reason: why }).await;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        drop(spin);
+    });
+    Ok(())
+}
