@@ -38,6 +38,13 @@ pub(crate) struct SqliteFile {
     pub ros_distro: Option<String>,
     /// `metadata` table content (rosbag2 metadata YAML), if any.
     pub metadata_yaml: Option<String>,
+    /// Whether the rows are in `(timestamp, id)` order by `id` already (rosbag2 writes them as
+    /// they arrive, so they almost always are): then a read of every row is a plain table scan
+    /// in rowid order instead of a walk of `timestamp_idx` with one table lookup per row.
+    pub time_ordered: bool,
+    /// The connection `open` used, kept for [`SqliteFile::for_each`]: no second open, schema
+    /// parse and cold page cache per read (taken while in use; a concurrent read opens its own).
+    conn: std::sync::Mutex<Option<Connection>>,
 }
 
 fn sql_err(
@@ -69,6 +76,11 @@ fn open_conn(path: &Path) -> Result<Connection> {
         | OpenFlags::SQLITE_OPEN_NO_MUTEX;
     let conn = Connection::open_with_flags(&uri, flags)
         .map_err(|e| sql_err(path, "sqlite_master", None, e))?;
+    // `open` keeps its connection for the message scan: the pages its scan read stay cached
+    // (up to 64 MiB) instead of a second connection re-reading them cold. (A memory map,
+    // `mmap_size`, measured no faster here: page faults and the unmap at close cost as much
+    // as the reads.) Only a hint: ignored if refused.
+    let _ = conn.execute_batch("PRAGMA cache_size = -65536");
     Ok(conn)
 }
 
@@ -168,54 +180,46 @@ impl SqliteFile {
                 topics.insert(id, t);
             }
         }
-        let mut stats = BTreeMap::new();
+        // One scan in rowid order (the row headers only: `data` is not read): per-topic count
+        // and time range, whether the rows are already time-ordered, and the exact row of a
+        // message on an unknown topic or with a negative timestamp.
+        let mut stats: BTreeMap<i64, (u64, u64, u64)> = BTreeMap::new();
+        let mut time_ordered = true;
         {
+            let e0 = |e: rusqlite::Error| sql_err(path, "messages", None, e);
             let mut st = conn
-                .prepare("SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages GROUP BY topic_id")
-                .map_err(|e| sql_err(path, "messages", None, e))?;
-            let mut rows = st
-                .query([])
-                .map_err(|e| sql_err(path, "messages", None, e))?;
-            while let Some(r) = rows
-                .next()
-                .map_err(|e| sql_err(path, "messages", None, e))?
-            {
-                let e = |e: rusqlite::Error| sql_err(path, "messages", None, e);
-                let tid: i64 = r.get(0).map_err(e)?;
-                let n: i64 = r.get(1).map_err(e)?;
-                let lo: i64 = r.get(2).map_err(e)?;
-                let hi: i64 = r.get(3).map_err(e)?;
+                .prepare("SELECT id, topic_id, timestamp FROM messages ORDER BY id")
+                .map_err(e0)?;
+            let mut rows = st.query([]).map_err(e0)?;
+            let mut last = i64::MIN;
+            while let Some(r) = rows.next().map_err(e0)? {
+                let row: i64 = r.get(0).map_err(e0)?;
+                let e = |e: rusqlite::Error| sql_err(path, "messages", Some(row), e);
+                let tid: i64 = r.get(1).map_err(e)?;
+                let ts: i64 = r.get(2).map_err(e)?;
                 if !topics.contains_key(&tid) {
-                    let row: Option<i64> = conn
-                        .query_row(
-                            "SELECT MIN(id) FROM messages WHERE topic_id = ?1",
-                            [tid],
-                            |r| r.get(0),
-                        )
-                        .ok();
                     return Err(sql_err(
                         path,
                         "messages",
-                        row,
+                        Some(row),
                         format!("message on unknown topic id {tid}"),
                     ));
                 }
-                if lo < 0 {
-                    let row: Option<i64> = conn
-                        .query_row(
-                            "SELECT MIN(id) FROM messages WHERE timestamp < 0",
-                            [],
-                            |r| r.get(0),
-                        )
-                        .ok();
+                if ts < 0 {
                     return Err(sql_err(
                         path,
                         "messages",
-                        row,
-                        format!("negative timestamp {lo}"),
+                        Some(row),
+                        format!("negative timestamp {ts}"),
                     ));
                 }
-                stats.insert(tid, (n as u64, lo as u64, hi as u64));
+                time_ordered &= ts >= last;
+                last = ts;
+                let t = ts as u64;
+                let e = stats.entry(tid).or_insert((0, t, t));
+                e.0 += 1;
+                e.1 = e.1.min(t);
+                e.2 = e.2.max(t);
             }
         }
         let mut definitions = BTreeMap::new();
@@ -272,6 +276,8 @@ impl SqliteFile {
             definitions,
             ros_distro,
             metadata_yaml,
+            time_ordered,
+            conn: std::sync::Mutex::new(Some(conn)),
         })
     }
 
@@ -285,7 +291,7 @@ impl SqliteFile {
     ) -> Result<Box<dyn Iterator<Item = Result<SqlMessage>> + Send>> {
         let path = self.path.clone();
         let conn = open_conn(&path)?;
-        let q = messages_query(topic_ids, start, end);
+        let q = messages_query(topic_ids, start, end, self.time_ordered);
         // Prepare here so that SQL errors surface synchronously.
         conn.prepare(&q)
             .map_err(|e| sql_err(&path, "messages", None, e))?;
@@ -368,12 +374,23 @@ impl SqliteFile {
 }
 
 /// The query selecting messages of `topic_ids` in `[start, end)`, ordered by (timestamp, id).
-fn messages_query(topic_ids: &[i64], start: Option<u64>, end: Option<u64>) -> String {
+/// Rows already in time order are read in rowid order (a plain table scan) when no time range
+/// narrows the selection; otherwise `timestamp_idx` (when the bag has it) orders them.
+fn messages_query(
+    topic_ids: &[i64],
+    start: Option<u64>,
+    end: Option<u64>,
+    time_ordered: bool,
+) -> String {
     let ids: Vec<String> = topic_ids.iter().map(|i| i.to_string()).collect();
     let mut q = format!(
         "SELECT id, topic_id, timestamp, data FROM messages WHERE topic_id IN ({})",
         ids.join(",")
     );
+    if time_ordered && start.is_none() && end.is_none() {
+        q.push_str(" ORDER BY id");
+        return q;
+    }
     if let Some(s) = start {
         q.push_str(&format!(" AND timestamp >= {}", s.min(i64::MAX as u64)));
     }
@@ -403,8 +420,31 @@ impl SqliteFile {
         f: &mut dyn FnMut(SqlRef<'_>) -> std::ops::ControlFlow<()>,
     ) -> Result<std::ops::ControlFlow<()>> {
         let path = &self.path;
-        let conn = open_conn(path)?;
-        let q = messages_query(topic_ids, start, end);
+        // the kept connection when it is free, else a new one
+        let kept = self.conn.try_lock().ok().and_then(|mut g| g.take());
+        let conn = match kept {
+            Some(c) => c,
+            None => open_conn(path)?,
+        };
+        let r = self.for_each_on(&conn, topic_ids, start, end, f);
+        if let Ok(mut g) = self.conn.try_lock()
+            && g.is_none()
+        {
+            *g = Some(conn);
+        }
+        r
+    }
+
+    fn for_each_on(
+        &self,
+        conn: &Connection,
+        topic_ids: &[i64],
+        start: Option<u64>,
+        end: Option<u64>,
+        f: &mut dyn FnMut(SqlRef<'_>) -> std::ops::ControlFlow<()>,
+    ) -> Result<std::ops::ControlFlow<()>> {
+        let path = &self.path;
+        let q = messages_query(topic_ids, start, end, self.time_ordered);
         let mut st = conn
             .prepare(&q)
             .map_err(|e| sql_err(path, "messages", None, e))?;
