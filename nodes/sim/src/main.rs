@@ -1,2 +1,291 @@
-//! `sim`: the simulator executable.
-fn main() {}
+//! `sim`: the closed-loop office simulator (see `nodes/sim/README.md`).
+//!
+//! ```text
+//! sim eval --world W.yaml --episodes E.jsonl [--json] [--record DIR] [--agent expert|random]
+//! sim tour --world W.yaml --out tour.mcap [--camera-hz 2]
+//! sim episodes --world W.yaml --out DIR [--train N] [--val N] [--seed S]
+//! ```
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use sim::agent::{Agent, Expert, RandomWalk};
+use sim::episode::{self, Split};
+use sim::grid::Grid;
+use sim::sim::{EvalConfig, NullSink, Summary, run_episode};
+use sim::world::World;
+
+#[derive(Parser)]
+#[command(name = "sim", about = "ste-vln closed-loop office simulator")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AgentKind {
+    /// Shortest-path expert (privileged upper bound).
+    Expert,
+    /// Random walk baseline.
+    Random,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run episodes in-process, lockstep, gate in the loop, and score them.
+    Eval {
+        /// World YAML.
+        #[arg(long)]
+        world: PathBuf,
+        /// Episodes (.jsonl).
+        #[arg(long)]
+        episodes: PathBuf,
+        /// One JSON line per episode, then a summary line.
+        #[arg(long)]
+        json: bool,
+        /// Write each episode's MCAP bag and top-down PNG here.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Agent.
+        #[arg(long, value_enum, default_value = "expert")]
+        agent: AgentKind,
+        /// Simulated seconds before an episode times out.
+        #[arg(long, default_value_t = 300.0)]
+        max_time: f64,
+        /// Camera rate while recording, Hz.
+        #[arg(long, default_value_t = 2.0)]
+        camera_hz: f64,
+        /// Only the first N episodes.
+        #[arg(long)]
+        limit: Option<usize>,
+    },
+    /// A scripted tour through every room, recorded as an MCAP bag (+ ROOMS.yaml beside it).
+    Tour {
+        /// World YAML.
+        #[arg(long)]
+        world: PathBuf,
+        /// Output bag (.mcap).
+        #[arg(long)]
+        out: PathBuf,
+        /// Camera rate, Hz.
+        #[arg(long, default_value_t = 2.0)]
+        camera_hz: f64,
+        /// Only these rooms, in this order (default: every room, in file order).
+        #[arg(long)]
+        rooms: Vec<String>,
+    },
+    /// Time rendering (colour + depth) and scanning in the bundled office world.
+    Bench {
+        /// Frames and scans to time.
+        #[arg(long, default_value_t = 50)]
+        frames: usize,
+    },
+    /// Generate train and held-out (val_unseen) episode files.
+    Episodes {
+        /// World YAML.
+        #[arg(long)]
+        world: PathBuf,
+        /// Output directory (train.jsonl, val_unseen.jsonl).
+        #[arg(long)]
+        out: PathBuf,
+        /// Training episodes.
+        #[arg(long, default_value_t = 200)]
+        train: usize,
+        /// Held-out episodes.
+        #[arg(long, default_value_t = 100)]
+        val: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Eval {
+            world,
+            episodes,
+            json,
+            record,
+            agent,
+            max_time,
+            camera_hz,
+            limit,
+        } => {
+            let w = World::load(&world)?;
+            let mut eps = episode::read_jsonl(&episodes, &w)?;
+            if let Some(n) = limit {
+                eps.truncate(n);
+            }
+            if !(max_time.is_finite() && max_time > 0.0) {
+                bail!("--max-time must be > 0");
+            }
+            let mut cfg = EvalConfig {
+                max_time_s: max_time,
+                ..Default::default()
+            };
+            if let Some(dir) = &record {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+                if camera_hz > 0.0 {
+                    cfg.camera_period_ns = Some((1e9 / camera_hz) as i64);
+                }
+            }
+            let mut agent: Box<dyn Agent> = match agent {
+                AgentKind::Expert => Box::new(Expert::new()),
+                AgentKind::Random => Box::new(RandomWalk::new(7)),
+            };
+            let started = wall_now();
+            let mut results = Vec::with_capacity(eps.len());
+            let stdout = std::io::stdout();
+            for ep in &eps {
+                let r = match &record {
+                    Some(dir) => {
+                        let bag = dir.join(format!("{}.mcap", ep.id));
+                        let mut sink = sim::record::BagSink::create(&bag)?;
+                        let r = run_episode(&w, ep, agent.as_mut(), &cfg, &mut sink)
+                            .with_context(|| format!("episode {}", ep.id))?;
+                        sink.finish()
+                            .with_context(|| format!("writing {}", bag.display()))?;
+                        let v = w.variant(ep.seed);
+                        let g = Grid::new(&v);
+                        let (pw, ph, rgb) =
+                            sim::record::top_down(&v, &g, &r.shortest_path, &r.path);
+                        let png = dir.join(format!("{}.png", ep.id));
+                        std::fs::write(&png, sim::png::encode_rgb(pw, ph, &rgb))
+                            .with_context(|| format!("writing {}", png.display()))?;
+                        r
+                    }
+                    None => run_episode(&w, ep, agent.as_mut(), &cfg, &mut NullSink)
+                        .with_context(|| format!("episode {}", ep.id))?,
+                };
+                if json {
+                    let mut o = stdout.lock();
+                    writeln!(o, "{}", r.json())?;
+                }
+                results.push(r);
+            }
+            let s = Summary::of(&results);
+            let wall = started.elapsed().as_secs_f64();
+            if json {
+                writeln!(stdout.lock(), "{}", s.json())?;
+            } else {
+                println!(
+                    "episodes {}  SR {:.3}  OSR {:.3}  SPL {:.3}  NE {:.2} m  TL {:.2} m  collisions {}  gate stops {}",
+                    s.episodes, s.sr, s.osr, s.spl, s.ne_m, s.tl_m, s.collisions, s.gate_stops
+                );
+            }
+            eprintln!(
+                "sim eval: {} episodes, {:.1} simulated s in {:.2} wall s ({:.0}× real time)",
+                s.episodes,
+                s.sim_time_s,
+                wall,
+                s.sim_time_s / wall.max(1e-9)
+            );
+            Ok(())
+        }
+        Cmd::Tour {
+            world,
+            out,
+            camera_hz,
+            rooms,
+        } => {
+            let w = World::load(&world)?;
+            if !(camera_hz > 0.0 && camera_hz.is_finite()) {
+                bail!("--camera-hz must be > 0");
+            }
+            let t = sim::tour::tour(&w, &out, camera_hz, &rooms)?;
+            let rooms_path = out.with_file_name("ROOMS.yaml");
+            std::fs::write(&rooms_path, w.rooms_yaml())
+                .with_context(|| format!("writing {}", rooms_path.display()))?;
+            println!(
+                "wrote {} ({} messages, {} images, {:.1} s, rooms visited: {}) and {}",
+                out.display(),
+                t.messages,
+                t.images,
+                t.sim_time_s,
+                t.visited.join(", "),
+                rooms_path.display()
+            );
+            if t.collisions > 0 {
+                bail!("the tour collided {} times", t.collisions);
+            }
+            Ok(())
+        }
+        Cmd::Bench { frames } => {
+            let w = World::office();
+            let r = sim::sensors::Renderer::new(&w);
+            let cam = sim::sensors::CameraSpec::default();
+            let spec = sim::sensors::LidarSpec::default();
+            let mut rng = sim::rng::Rng::new(1);
+            let n = frames.max(1);
+            let pose = |k: usize| sim::robot::BaseState {
+                x: 1.0 + 18.0 * k as f64 / n as f64,
+                y: 6.0,
+                yaw: k as f64 * 0.7,
+                ..Default::default()
+            };
+            let t0 = wall_now();
+            let mut sum = 0u64;
+            for k in 0..n {
+                let f = r.render(&w, &pose(k), &cam);
+                sum += u64::from(f.depth_mm[k % f.depth_mm.len()]);
+            }
+            let render_ms = t0.elapsed().as_secs_f64() * 1e3 / n as f64;
+            let t0 = wall_now();
+            for k in 0..n {
+                let m = sim::sensors::scan(&w, &pose(k), &spec, &mut rng, 0);
+                sum += m.ranges.len() as u64;
+            }
+            let scan_ms = t0.elapsed().as_secs_f64() * 1e3 / n as f64;
+            println!("| colour + depth 640×480 render | {render_ms:.2} ms/frame |");
+            println!("| 425-beam scan | {scan_ms:.3} ms/scan |");
+            eprintln!("(checksum {sum})");
+            Ok(())
+        }
+        Cmd::Episodes {
+            world,
+            out,
+            train,
+            val,
+            seed,
+        } => {
+            let w = World::load(&world)?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            for (split, n) in [(Split::Train, train), (Split::ValUnseen, val)] {
+                let eps = episode::generate(&w, n, seed, split);
+                let p = out.join(format!("{}.jsonl", split.as_str()));
+                episode::write_jsonl(&p, &eps)
+                    .with_context(|| format!("writing {}", p.display()))?;
+                println!("wrote {} episodes to {}", eps.len(), p.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The binary (not a core) times its own runs for the rates it reports.
+#[allow(clippy::disallowed_methods)]
+fn wall_now() -> std::time::Instant {
+    std::time::Instant::now()
+}
