@@ -215,7 +215,7 @@ pub fn isometry_from_msg(t: &Transform) -> Result<Isometry3<f64>, String> {
     }
     let quat = Quaternion::new(q.w, q.x, q.y, q.z);
     let n = quat.norm();
-    if !(n > 1e-9) || !n.is_finite() {
+    if !n.is_finite() || n <= 1e-9 {
         return Err(format!("transform.rotation has norm {n}"));
     }
     Ok(Isometry3::from_parts(
@@ -583,10 +583,9 @@ impl TfBuffer {
                 samples: Samples::Dynamic(h),
                 ..
             }) = self.edges.get(child.as_str())
+                && let Some(&(t1, _)) = h.back()
             {
-                if let Some(&(t1, _)) = h.back() {
-                    latest = Some(latest.map_or(t1, |l| l.min(t1)));
-                }
+                latest = Some(latest.map_or(t1, |l| l.min(t1)));
             }
         }
         Ok(latest)

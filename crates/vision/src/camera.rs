@@ -191,7 +191,7 @@ impl CameraModel {
                         + 5.0 * k[1] * th4
                         + 7.0 * k[2] * th6
                         + 9.0 * k[3] * th8;
-                    if !(df.abs() > 1e-12) {
+                    if df.is_nan() || df.abs() <= 1e-12 {
                         return None;
                     }
                     let step = f / df;
@@ -227,7 +227,7 @@ impl CameraModel {
                     let (j11, j21) = ((ax - bx) / (2.0 * h), (ay - by) / (2.0 * h));
                     let (j12, j22) = ((cx_ - dx) / (2.0 * h), (cy_ - dy) / (2.0 * h));
                     let det = j11 * j22 - j12 * j21;
-                    if !(det.abs() > 1e-12) || !det.is_finite() {
+                    if !det.is_finite() || det.abs() <= 1e-12 {
                         return None;
                     }
                     x -= (j22 * ex - j12 * ey) / det;
@@ -249,7 +249,7 @@ impl CameraModel {
 
     /// A point in the optical frame → pixel (with distortion). `None` behind the camera.
     pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
-        if !(p.z > 0.0) {
+        if p.z.is_nan() || p.z <= 0.0 {
             return None;
         }
         let (xd, yd) = self.distort(p.x / p.z, p.y / p.z)?;

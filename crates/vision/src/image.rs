@@ -206,7 +206,7 @@ fn check(img: &Image, enc: Enc) -> Result<Rows<'_>, DecodeError> {
             why: "must be > 0",
         });
     }
-    if matches!(enc, Enc::Uyvy | Enc::Yuyv) && img.width % 2 != 0 {
+    if matches!(enc, Enc::Uyvy | Enc::Yuyv) && !img.width.is_multiple_of(2) {
         return Err(DecodeError::BadDimension {
             field: "width",
             value: u64::from(img.width),

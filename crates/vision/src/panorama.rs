@@ -97,7 +97,7 @@ impl CaptureMode {
                 }
                 let spacing = spacing_deg.to_radians();
                 if !(spacing.is_finite() && spacing > 0.0)
-                    || spacing * f64::from(views - 1) >= TAU + 1e-9
+                    || spacing * f64::from(views) > TAU + 1e-9
                 {
                     return Err(CaptureParamError {
                         name: "spacing",

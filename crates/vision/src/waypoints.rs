@@ -306,6 +306,26 @@ pub fn waypoint_candidates(
     if n == 0 {
         return Vec::new();
     }
+    // Headings no view saw have no depth evidence: they count as blocked, so that a field of view
+    // edge ends a plateau instead of the unseen rear looking open.
+    let masked: Vec<f64>;
+    let free = match panorama {
+        Some(p) if params.require_view => {
+            masked = (0..n)
+                .map(|i| {
+                    if p.view_seeing(wrap_angle(i as f64 * TAU / n as f64))
+                        .is_some()
+                    {
+                        free[i]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            &masked[..]
+        }
+        _ => free,
+    };
     // Runs of equal values, circular.
     let start = (0..n).find(|&i| free[i] != free[(i + n - 1) % n]);
     let mut peaks: Vec<(f64, usize)> = Vec::new();
