@@ -52,7 +52,8 @@
 //! CDR. Tests compare both against `rosbags` and `mcap-ros2-support`.
 //!
 //! # Does not
-//! - write sqlite3 bags, or split output into several files;
+//! - split output into several files (`bag record` does, one writer per file);
+//!   [`SqliteWriter`] writes one sqlite3 storage file;
 //! - read zstd file-compressed `.db3.zstd` files (`.mcap.zstd` is read into memory);
 //! - decode `ros2idl` schemas, XCDR2 or parameter-list CDR;
 //! - check the data-section CRC of a file read through its summary (every byte that path uses
@@ -77,6 +78,7 @@ mod mcap_read;
 pub mod reader;
 pub mod schema;
 mod sqlite_read;
+pub mod sqlite_write;
 pub mod value;
 pub mod writer;
 mod yaml;
@@ -85,5 +87,6 @@ pub use error::{Error, Place, RecordRef, Result};
 pub use info::{BagInfo, Definition, QosDuration, QosProfile, StorageId, TopicInfo};
 pub use reader::{Bag, BagMessage, Filter, Messages, RawMessage, decode_typed, known_definition};
 pub use schema::{ArrayKind, ElemType, Field, MessageType, Primitive, Schema, WideChars};
+pub use sqlite_write::SqliteWriter;
 pub use value::{MessageValue, Value};
 pub use writer::{BagWriter, Compression, TopicSpec, WriteSummary, WriterOptions};
