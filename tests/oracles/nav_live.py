@@ -40,7 +40,7 @@ def main(nav_bin, params, kg):
     nav = subprocess.Popen(
         [nav_bin, "--ros-args", "--params-file", params, "-p", f"kg_file:={kg}",
          "-p", "publish_cmd_vel:=true", "-p", "panorama_views:=4",
-         "-p", "panorama_view_spacing:=1.5707963267948966", "-p", "navigator_intent_service:=",
+         "-p", "panorama_view_spacing:=1.5707963267948966", "-p", "navigator_intent_service:=''",
          "-p", "status_period:=0.5"],
         stdout=sys.stdout, stderr=sys.stderr)
     rclpy.init(args=[])
@@ -107,6 +107,7 @@ def main(nav_bin, params, kg):
     def spin_until(pred, timeout, what):
         end = time.monotonic() + timeout
         while time.monotonic() < end:
+            assert nav.poll() is None, f"the navigator exited ({nav.returncode}) while waiting for {what}"
             rclpy.spin_once(node, timeout_sec=0.02)
             if pred():
                 return

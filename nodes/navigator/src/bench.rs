@@ -10,6 +10,9 @@
 //! - an idle tick (20 Hz) and a busy tick (driving to a waypoint), as CPU share at 20 Hz;
 //! - resident memory after start-up (VmRSS).
 
+// A benchmark measures wall time around the core; the core itself never reads a clock.
+#![allow(clippy::disallowed_methods)]
+
 use std::time::Instant;
 
 use navigator::core::{CameraFrame, Input, Navigator, Odom, ScanData};

@@ -29,7 +29,7 @@ use ste_msgs::builtin_interfaces::Time as RosTime;
 use ste_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use ste_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion, Vector3};
 use ste_msgs::std_msgs::{ColorRGBA, Header};
-use ste_msgs::ste_vln_msgs::{KnowledgeEvent, NavigatorStatus, RetrievedKnowledge};
+use ste_msgs::ste_vln_msgs::{NavigatorStatus, RetrievedKnowledge};
 use ste_msgs::visualization_msgs::{Marker, MarkerArray};
 
 use crate::components::{
@@ -250,8 +250,8 @@ pub struct Outputs {
     pub knowledge: Option<RetrievedKnowledge>,
     /// Candidates, chosen waypoint, goal.
     pub markers: Option<MarkerArray>,
-    /// One diagnostics array (with each status).
-    pub diagnostics: Option<DiagnosticArray>,
+    /// Diagnostics arrays (one with each status, one per newly rejected input).
+    pub diagnostics: Vec<DiagnosticArray>,
     /// Action feedback and results.
     pub action: Vec<ActionEvent>,
     /// Requests to Nav2.
@@ -595,7 +595,7 @@ impl Navigator {
         if msg != self.last_bad {
             tracing::warn!("{msg}");
             self.last_bad = msg;
-            out.diagnostics = Some(self.diag(now_ns));
+            out.diagnostics.push(self.diag(now_ns));
         }
     }
 
@@ -1339,7 +1339,7 @@ impl Navigator {
             });
         }
         out.status.push(s);
-        out.diagnostics = Some(self.diag(now_ns));
+        out.diagnostics.push(self.diag(now_ns));
     }
 
     fn diag(&self, now_ns: i64) -> DiagnosticArray {
@@ -1513,9 +1513,7 @@ fn knowledge_msg(
         subgraph_node_ids: c.subgraph.clone(),
         predicted_events: f.map(|f| f.next.clone()).unwrap_or_default(),
         has_tail_event: f.is_some_and(|f| f.tail.is_some()),
-        tail_event: f
-            .and_then(|f| f.tail.clone())
-            .unwrap_or_else(KnowledgeEvent::default),
+        tail_event: f.and_then(|f| f.tail.clone()).unwrap_or_default(),
     }
 }
 

@@ -3,6 +3,7 @@
 use super::*;
 use crate::components::{CoarseOut, FineOut};
 use crate::params::NavigatorParams;
+use ste_msgs::ste_vln_msgs::KnowledgeEvent;
 
 /// Coarse retrieval that answers one kitchen seed; fine retrieval echoes a feature.
 struct ScriptRetriever {
@@ -459,7 +460,7 @@ fn bad_odometry_is_rejected_and_reported() {
         v: 0.0,
         w: 0.0,
     }));
-    let d = o.diagnostics.expect("diagnostics say why");
+    let d = o.diagnostics.last().cloned().expect("diagnostics say why");
     assert!(
         d.status[0]
             .values
@@ -527,7 +528,7 @@ fn tf_jump_is_reported_and_goal_reexpressed_in_map() {
     let g2 = o.goal_pose.expect("goal re-published after the jump");
     assert!((g2.pose.position.x - g.pose.position.x - 4.0).abs() < 1e-9);
     assert_eq!(s.nav.counters().tf_jumps, 1);
-    assert!(o.diagnostics.is_some());
+    assert!(!o.diagnostics.is_empty());
 }
 
 #[test]

@@ -54,6 +54,8 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
     } else {
         tracing::info!(%policy, "policy loaded");
     }
+    // the stopwatch of the per-step cost breakdown (diagnostics, BENCHMARKS.md); not the core's clock
+    #[allow(clippy::disallowed_methods)]
     let clock_sw = std::time::Instant::now();
     nav.set_stopwatch(Box::new(move || clock_sw.elapsed().as_secs_f64()));
 
@@ -168,7 +170,7 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
             if let Some(m) = o.markers {
                 let _ = markers_pub.publish(m);
             }
-            if let Some(d) = o.diagnostics {
+            for d in o.diagnostics {
                 let _ = diag_pub.publish(d);
             }
             for e in o.action {

@@ -153,7 +153,7 @@ fn emit(
     if let Some(m) = &o.markers {
         w.write(&t.markers, log, m)?;
     }
-    if let Some(d) = &o.diagnostics {
+    for d in &o.diagnostics {
         w.write(&t.diagnostics, log, d)?;
     }
     Ok(())

@@ -49,12 +49,22 @@ fn replay_is_byte_identical_and_follows_the_instruction() {
         "I am thirsty, find the water for me",
         &[],
     );
-    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    // same file name: rosbag2's metadata record names the file
+    std::fs::create_dir_all(dir.path().join("a")).unwrap();
+    std::fs::create_dir_all(dir.path().join("b")).unwrap();
+    let (a, b) = (dir.path().join("a/out.mcap"), dir.path().join("b/out.mcap"));
     let log = replay(&input, &a, FORWARD);
     replay(&input, &b, FORWARD);
     let (ba, bb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert!(ba.len() > 1000);
-    assert!(ba == bb, "two replays of the same bag differ");
+    if ba != bb {
+        let _ = std::fs::copy(&a, std::env::temp_dir().join("nav_replay_a.mcap"));
+        let _ = std::fs::copy(&b, std::env::temp_dir().join("nav_replay_b.mcap"));
+    }
+    assert!(
+        ba == bb,
+        "two replays of the same bag differ (kept as nav_replay_[ab].mcap in the temp dir)"
+    );
     assert!(
         log.contains("knowledge-guided baseline"),
         "the start says the baseline runs:\n{log}"

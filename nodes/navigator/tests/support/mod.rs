@@ -13,7 +13,8 @@ use ste_rosbag::{BagWriter, TopicSpec, WriterOptions};
 
 /// Repository root.
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    p.canonicalize().unwrap_or(p)
 }
 
 /// True when a missing oracle must fail the test (CI sets `STE_REQUIRE_ORACLES=1`).
@@ -36,13 +37,21 @@ pub fn python(imports: &str) -> Option<PathBuf> {
         skip(&format!("python oracle venv absent at {}", p.display()));
         return None;
     }
-    let ok = Command::new(&p)
+    let o = Command::new(&p)
         .args(["-c", &format!("import {imports}")])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        skip(&format!("python cannot import {imports}"));
-        return None;
+        .output();
+    match o {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => {
+            let err = String::from_utf8_lossy(&o.stderr);
+            let last = err.lines().last().unwrap_or_default().to_string();
+            skip(&format!("python cannot import {imports}: {last}"));
+            return None;
+        }
+        Err(e) => {
+            skip(&format!("python {}: {e}", p.display()));
+            return None;
+        }
     }
     Some(p)
 }
