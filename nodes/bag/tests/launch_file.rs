@@ -363,11 +363,7 @@ fn the_built_gate_accepts_the_launch_arguments() {
     let out = dir.path().join("gated.mcap");
     let pf = canonical(&n.params_files[0]);
     // `replay --params-file P --ros-args ...`: the same parameter and remap handling as live.
-    let ros: Vec<String> = argv[1..]
-        .iter()
-        .filter(|a| !a.starts_with("__node") && !a.starts_with("__ns"))
-        .cloned()
-        .collect();
+    let ros: Vec<String> = argv[1..].to_vec();
     let o = Command::new(&gate)
         .args(["replay", "--input"])
         .arg(root().join("bags/office/office.mcap"))
