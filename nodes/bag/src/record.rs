@@ -620,6 +620,7 @@ pub fn run(a: &RecordArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
     // After SIGINT/SIGTERM, keep taking for a short grace period: samples that DDS is still
     // reassembling or delivering when the signal comes are part of what was received.
     let mut stop_at: Option<Instant> = None;
+    let mut last_sample = Instant::now();
     loop {
         let stopping = stop.load(Ordering::Relaxed);
         if stopping && stop_at.is_none() {
@@ -693,7 +694,15 @@ pub fn run(a: &RecordArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
                 }
             }
         }
-        if took == 0 && stop_at.is_some_and(|t| t.elapsed() >= Duration::from_millis(200)) {
+        if took > 0 && stop_at.is_some() {
+            // Still arriving: wait for a quiet 300 ms again (bounded below).
+            last_sample = Instant::now();
+        }
+        if let Some(t) = stop_at
+            && took == 0
+            && (last_sample.max(t).elapsed() >= Duration::from_millis(300)
+                || t.elapsed() >= Duration::from_secs(5))
+        {
             break;
         }
         if tty && last_progress.elapsed() >= Duration::from_millis(250) {

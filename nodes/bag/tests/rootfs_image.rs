@@ -23,11 +23,12 @@ fn enabled() -> bool {
 }
 
 fn chroot(rootfs: &Path, argv: &[&str]) -> std::process::Output {
+    // The child's PATH also finds chroot itself (in /usr/sbin).
     Command::new("chroot")
         .arg(rootfs)
         .args(argv)
         .env_clear()
-        .env("PATH", "/usr/local/bin:/usr/bin:/bin")
+        .env("PATH", "/usr/local/bin:/usr/bin:/bin:/usr/sbin:/sbin")
         .env("HOME", "/root")
         .output()
         .expect("running chroot")
@@ -128,7 +129,7 @@ fn executables_run_inside_the_debian_root_filesystem() {
     // DDS inside the image: play the gated bag while recording it, in a private namespace.
     let script = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; \
         bag record /cmd_vel -o /tmp/rec & r=$!; sleep 2; \
-        bag play /tmp/gated.mcap --topics /cmd_vel --delay 2 --disable-keyboard-controls; \
+        bag play /tmp/gated.mcap --topics /cmd_vel --rate 4 --delay 2 --disable-keyboard-controls; \
         sleep 1; kill -INT $r; wait $r";
     let o = Command::new("unshare")
         .args(["-n", "chroot"])
