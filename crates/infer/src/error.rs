@@ -148,6 +148,12 @@ pub enum InferError {
         /// The cause.
         reason: String,
     },
+    /// A view given to the view encoder has a zero side or a buffer of the wrong length.
+    #[error("bad image: {reason}")]
+    BadImage {
+        /// What is wrong (sizes expected and found).
+        reason: String,
+    },
     /// The text to encode is empty or only whitespace (see [`TextEncoder::encode`](crate::TextEncoder::encode)).
     #[error("empty text: an instruction needs at least one non-whitespace character")]
     EmptyText,
