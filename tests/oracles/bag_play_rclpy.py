@@ -210,7 +210,7 @@ def case_roundtrip(binary, work):
     end = time.time() + 20
     while time.time() < end and not (ps.get_subscription_count() and pc.get_subscription_count()):
         rclpy.spin_once(node, timeout_sec=0.02)
-    time.sleep(0.3)
+    time.sleep(2.5)  # RustDDS's side of the match (bag_record_rclpy.py)
     for i in range(200):
         ps.publish(scan(i))
         if i % 10 == 0:

@@ -127,7 +127,11 @@ def check_exact(name, got, topic, wire, n):
     """The bag holds n messages on topic, each the bytes the wire oracle saw, in order."""
     msgs = got.get(topic, [])
     assert len(wire[topic]) == n, f"the wire oracle itself saw {len(wire[topic])} of {n} on {topic}"
-    assert len(msgs) == n, f"{name}: {topic}: {len(msgs)} messages, expected {n} (lost {n - len(msgs)})"
+    if len(msgs) != n:
+        have = set(msgs)
+        lost = [k for k, w in enumerate(wire[topic]) if w not in have]
+        raise AssertionError(f"{name}: {topic}: {len(msgs)} messages, expected {n} (lost {n - len(msgs)}: "
+                             f"indices {lost[:5]}...{lost[-5:]})")
     for i, raw in enumerate(msgs):
         want = wire[topic][i]
         if raw != want:
@@ -148,8 +152,23 @@ def wire_oracle(topics):
         node.create_subscription(typ, topic, (lambda t: lambda raw: got[t].append(bytes(raw)))(topic), q, raw=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    th = threading.Thread(target=ex.spin, daemon=True)
+    th.start()
+    STOPS.append((ex, th, node))
     return got
+
+
+STOPS = []
+
+
+def shutdown():
+    """Stop the wire oracles' executors before rclpy goes (else the C++ side aborts at exit)."""
+    for ex, th, node in STOPS:
+        ex.shutdown()
+        th.join(timeout=5)
+        node.destroy_node()
+    STOPS.clear()
+    rclpy.shutdown()
 
 
 def case_rates(binary, out, sig=signal.SIGINT, secs=2.0, scan_hz=1000, img_hz=30):
@@ -160,7 +179,9 @@ def case_rates(binary, out, sig=signal.SIGINT, secs=2.0, scan_hz=1000, img_hz=30
     wire = wire_oracle([(SCAN, LaserScan, False), (IMAGE, Image, True)])
     rec = start_recorder(binary, [SCAN, IMAGE, "-o", out])
     wait_matched(node, [ps, pi])
-    time.sleep(0.5)
+    # Fast DDS matches our reader first; RustDDS accepts samples once it has matched the
+    # writer too, which a loaded machine can delay by a second or more.
+    time.sleep(2.5)
     counts = publish(node, [(ps, scan_hz, scan), (pi, img_hz, image)], secs)
     end = time.time() + 1.5
     while time.time() < end:  # let reliable repairs finish
@@ -176,7 +197,7 @@ def case_rates(binary, out, sig=signal.SIGINT, secs=2.0, scan_hz=1000, img_hz=30
     assert decoded == sum(counts)
     print(f"recorded {counts[0]} scans at {scan_hz} Hz and {counts[1]} images at {img_hz} Hz, all exact")
     node.destroy_node()
-    rclpy.shutdown()
+    shutdown()
 
 
 def case_sqlite(binary, out):
@@ -186,7 +207,7 @@ def case_sqlite(binary, out):
     wire = wire_oracle([(SCAN, LaserScan, False)])
     rec = start_recorder(binary, [SCAN, "-o", out, "-s", "sqlite3", "--max-bag-duration", "0.5"])
     wait_matched(node, [ps])
-    time.sleep(0.5)
+    time.sleep(2.5)  # see case_rates
     counts = publish(node, [(ps, 200, scan)], 2.0)
     time.sleep(1.0)
     stop_recorder(rec)
@@ -196,7 +217,7 @@ def case_sqlite(binary, out):
     check_exact("rosbags sqlite3", got, SCAN, wire, counts[0])
     print(f"recorded {counts[0]} scans into {len(files)} sqlite3 files, all exact")
     node.destroy_node()
-    rclpy.shutdown()
+    shutdown()
 
 
 def main():
