@@ -134,7 +134,8 @@ macro_rules! for_each_message_type {
             $crate::ste_vln_msgs::NavigatorStatus,
             $crate::ste_vln_msgs::KnowledgeEvent,
             $crate::ste_vln_msgs::RetrievedKnowledge,
-            $crate::ste_vln_msgs::GateState
+            $crate::ste_vln_msgs::GateState,
+            $crate::ste_vln_msgs::NavigatorIntent
         )
     };
 }

@@ -4,6 +4,8 @@
 //! - [`RetrievedKnowledge`] on `/ste_vln/knowledge`: what the KG retrieval produced, made of
 //!   [`KnowledgeEvent`]s.
 //! - [`GateState`] on `/collision_gate/state`: what the collision gate did and why.
+//! - [`NavigatorIntent`] on `/collision_gate/navigator_intent`: the navigator's iceoryx2 intent as
+//!   the gate received it, recorded for replay.
 
 use serde::{Deserialize, Serialize};
 
@@ -141,7 +143,33 @@ impl GateState {
     pub const FAULT: u8 = 5;
 }
 
+/// `ste_vln_msgs/msg/NavigatorIntent`: a navigator intent sample (or its sender's loss) as the
+/// collision gate received it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NavigatorIntent {
+    /// The sender's stamp.
+    pub stamp: crate::builtin_interfaces::Time,
+    /// [`NavigatorIntent::VELOCITY`], [`NavigatorIntent::HEARTBEAT`] or [`NavigatorIntent::LOST`].
+    pub kind: u8,
+    /// m/s.
+    pub linear_x: f64,
+    /// rad/s.
+    pub angular_z: f64,
+    /// The sender's sequence number.
+    pub seq: u64,
+}
+
+impl NavigatorIntent {
+    /// A wanted velocity.
+    pub const VELOCITY: u8 = 0;
+    /// Alive, no motion of its own.
+    pub const HEARTBEAT: u8 = 1;
+    /// The sender died or left.
+    pub const LOST: u8 = 2;
+}
+
 crate::ros_message!(NavigatorStatus, "ste_vln_msgs");
+crate::ros_message!(NavigatorIntent, "ste_vln_msgs");
 crate::ros_message!(KnowledgeEvent, "ste_vln_msgs");
 crate::ros_message!(RetrievedKnowledge, "ste_vln_msgs");
 crate::ros_message!(GateState, "ste_vln_msgs");

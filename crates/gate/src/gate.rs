@@ -81,6 +81,9 @@ pub enum GateInput {
     NavigatorDead,
     /// Laser pose in the base frame from `/tf_static`.
     LaserTransform(Pose2),
+    /// New parameters at run time (`ros2 param set`), applied at once and atomically; checked
+    /// beforehand with [`CollisionGate::check_reconfigure`].
+    Reconfigure(Box<GateParams>),
     /// The control timer fired.
     Tick,
     /// The node is shutting down: publish zero.
@@ -317,6 +320,60 @@ struct CommandSlot {
     velocity: Result<Velocity, String>,
 }
 
+/// Parameters fixed at start-up (read-only at run time), with the reason a change is refused.
+pub const FIXED_AT_START: &[(&str, &str)] = &[
+    (
+        "base_frame_id",
+        "frames name the transforms looked up at start-up",
+    ),
+    (
+        "odom_frame_id",
+        "frames name the transforms looked up at start-up",
+    ),
+    (
+        "laser_frame_id",
+        "frames name the transforms looked up at start-up",
+    ),
+    ("scan_topic", "the subscriptions are made at start-up"),
+    ("odom_topic", "the subscriptions are made at start-up"),
+    ("cmd_vel_in_topic", "the subscriptions are made at start-up"),
+    ("teleop_topic", "the subscriptions are made at start-up"),
+    ("cmd_vel_out_topic", "the publishers are made at start-up"),
+    ("state_topic", "the publishers are made at start-up"),
+    ("grid_topic", "the publishers are made at start-up"),
+    ("diagnostics_topic", "the publishers are made at start-up"),
+    (
+        "enable_stamped_cmd_vel",
+        "the message types of the topics are fixed at start-up",
+    ),
+    (
+        "enable_stamped_teleop",
+        "the message types of the topics are fixed at start-up",
+    ),
+    ("control_period", "the control timer is made at start-up"),
+    (
+        "use_tf_static",
+        "the /tf_static subscription is made at start-up",
+    ),
+    (
+        "grid_resolution",
+        "changing the grid would forget every obstacle seen",
+    ),
+    (
+        "grid_size",
+        "changing the grid would forget every obstacle seen",
+    ),
+    ("grid_decay_time", "the grid is configured at start-up"),
+    (
+        "block_below_range_min",
+        "the grid is configured at start-up",
+    ),
+    (
+        "polygons",
+        "the zone list is fixed at start-up (a zone's own values may change)",
+    ),
+];
+
 /// The collision gate. Plain data (`Clone + Debug + PartialEq`) so tests can snapshot it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CollisionGate {
@@ -410,6 +467,82 @@ impl CollisionGate {
         })
     }
 
+    /// Whether `new` may replace `old` at run time: valid, and equal in every parameter of
+    /// [`FIXED_AT_START`] (`Err`: the first one that differs, with why it cannot change).
+    pub fn check_reconfigure(old: &GateParams, new: &GateParams) -> Result<(), ParamError> {
+        new.validate()?;
+        let differs = |k: &str| -> bool {
+            match k {
+                "base_frame_id" => old.base_frame_id != new.base_frame_id,
+                "odom_frame_id" => old.odom_frame_id != new.odom_frame_id,
+                "laser_frame_id" => old.laser_frame_id != new.laser_frame_id,
+                "scan_topic" => old.scan_topic != new.scan_topic,
+                "odom_topic" => old.odom_topic != new.odom_topic,
+                "cmd_vel_in_topic" => old.cmd_vel_in_topic != new.cmd_vel_in_topic,
+                "teleop_topic" => old.teleop_topic != new.teleop_topic,
+                "cmd_vel_out_topic" => old.cmd_vel_out_topic != new.cmd_vel_out_topic,
+                "state_topic" => old.state_topic != new.state_topic,
+                "grid_topic" => old.grid_topic != new.grid_topic,
+                "diagnostics_topic" => old.diagnostics_topic != new.diagnostics_topic,
+                "enable_stamped_cmd_vel" => {
+                    old.enable_stamped_cmd_vel != new.enable_stamped_cmd_vel
+                }
+                "enable_stamped_teleop" => old.enable_stamped_teleop != new.enable_stamped_teleop,
+                "control_period" => old.control_period != new.control_period,
+                "use_tf_static" => old.use_tf_static != new.use_tf_static,
+                "grid_resolution" => old.grid_resolution != new.grid_resolution,
+                "grid_size" => old.grid_size != new.grid_size,
+                "grid_decay_time" => old.grid_decay_time != new.grid_decay_time,
+                "block_below_range_min" => old.block_below_range_min != new.block_below_range_min,
+                "polygons" => old.polygons != new.polygons,
+                _ => false,
+            }
+        };
+        for (k, why) in FIXED_AT_START {
+            if differs(k) {
+                return Err(ParamError {
+                    key: (*k).into(),
+                    value: "a new value".into(),
+                    reason: format!("cannot change at run time: {why}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Apply new parameters at run time: the footprint, zones, braking model, limits and
+    /// timeouts change at once; the grid, the inputs seen and their times are kept. `Err` (and
+    /// nothing changed) when [`CollisionGate::check_reconfigure`] refuses them.
+    pub fn reconfigure(&mut self, new: GateParams) -> Result<(), ParamError> {
+        Self::check_reconfigure(&self.params, &new)?;
+        let footprint = Shape::Polygon(new.padded_footprint()?);
+        let zones = new.compiled_zones()?;
+        if new.laser_translation != self.params.laser_translation
+            || new.laser_yaw != self.params.laser_yaw
+        {
+            // a new mount moves every point seen so far
+            self.laser_in_base = Pose2::new(
+                new.laser_translation[0],
+                new.laser_translation[1],
+                new.laser_yaw,
+            );
+            self.grid.clear();
+        }
+        self.footprint_box = shape_box(&footprint);
+        self.footprint = footprint;
+        self.zones = zones;
+        self.brake = BrakeModel {
+            linear_decel: -new.max_decel[0],
+            angular_decel: -new.max_decel[2],
+            reaction_time: new.reaction_time,
+            band: new.time_before_collision,
+        };
+        self.params = new;
+        self.points_dirty = true;
+        tracing::info!("parameters applied");
+        Ok(())
+    }
+
     /// The parameters in force.
     pub fn params(&self) -> &GateParams {
         &self.params
@@ -490,6 +623,12 @@ impl CollisionGate {
                     self.navigator_seen = Some(now);
                     self.navigator_dead = false;
                 }
+            }
+            GateInput::Reconfigure(p) => {
+                if let Err(e) = self.reconfigure(*p) {
+                    tracing::error!(error = %e, "parameters refused; the old ones stay");
+                }
+                return GateOutputs::default();
             }
             GateInput::NavigatorHeartbeat => {
                 self.navigator_seen = Some(now);

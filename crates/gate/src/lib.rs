@@ -49,8 +49,8 @@ pub mod scan;
 pub mod time;
 
 pub use gate::{
-    BrakeDecision, BrakeModel, CollisionGate, CommandSource, GateAction, GateInput, GateOutputs,
-    GateReason, GateState, Velocity, brake_decision, covers_bearing,
+    BrakeDecision, BrakeModel, CollisionGate, CommandSource, FIXED_AT_START, GateAction, GateInput,
+    GateOutputs, GateReason, GateState, Velocity, brake_decision, covers_bearing,
 };
 pub use geom::{Polygon, Pose2, Shape, Vec2};
 pub use grid::{GridConfig, LocalGrid, ScanStats};

@@ -177,6 +177,15 @@ macro_rules! gate_params {
         /// Known top-level keys (besides `polygons` and the zone blocks).
         pub const GATE_PARAM_KEYS: &[&str] = &[$( stringify!($name), )*];
 
+        impl GateParams {
+            /// Every top-level parameter (besides `polygons` and the zone blocks) with its
+            /// value as YAML text, e.g. `("max_velocity", "[0.26, 0.0, 0.4]")`: what a node
+            /// declares so that each is listed and described.
+            pub fn entries(&self) -> Vec<(&'static str, String)> {
+                vec![$( (stringify!($name), YamlText::yaml(&self.$name)), )*]
+            }
+        }
+
         struct GateParamsVisitor;
 
         impl<'de> Visitor<'de> for GateParamsVisitor {
@@ -227,6 +236,42 @@ macro_rules! gate_params {
             }
         }
     };
+}
+
+/// A parameter value as YAML text (flow style).
+trait YamlText {
+    fn yaml(&self) -> String;
+}
+impl YamlText for String {
+    fn yaml(&self) -> String {
+        format!("{self:?}")
+    }
+}
+impl YamlText for bool {
+    fn yaml(&self) -> String {
+        self.to_string()
+    }
+}
+impl YamlText for f64 {
+    fn yaml(&self) -> String {
+        format!("{self:?}")
+    }
+}
+impl YamlText for [f64] {
+    fn yaml(&self) -> String {
+        let items: Vec<String> = self.iter().map(|v| format!("{v:?}")).collect();
+        format!("[{}]", items.join(", "))
+    }
+}
+impl YamlText for Vec<f64> {
+    fn yaml(&self) -> String {
+        self.as_slice().yaml()
+    }
+}
+impl YamlText for [f64; 3] {
+    fn yaml(&self) -> String {
+        self.as_slice().yaml()
+    }
 }
 
 gate_params! {

@@ -125,6 +125,11 @@ impl<M: RosMessage + DeserializeOwned> Subscription<M> {
     pub fn malformed(&self) -> u64 {
         self.malformed.load(Ordering::Relaxed)
     }
+    /// The counter behind [`Subscription::malformed`], readable after the subscription moved
+    /// into a driver.
+    pub fn malformed_counter(&self) -> Arc<AtomicU64> {
+        self.malformed.clone()
+    }
     fn count_bad(&self, e: &dyn std::fmt::Debug) {
         self.malformed.fetch_add(1, Ordering::Relaxed);
         self.node_malformed.fetch_add(1, Ordering::Relaxed);
@@ -180,31 +185,51 @@ impl Diagnostics {
         message: &str,
         values: &[(&str, String)],
     ) -> Result<(), NodeError> {
-        let level = match level {
-            DiagLevel::Ok => DiagnosticStatus::OK,
-            DiagLevel::Warn => DiagnosticStatus::WARN,
-            DiagLevel::Error => DiagnosticStatus::ERROR,
-            DiagLevel::Stale => DiagnosticStatus::STALE,
-        };
-        self.publisher.publish(DiagnosticArray {
-            header: Header {
-                stamp: ros_time(now_ns),
-                frame_id: String::new(),
-            },
-            status: vec![DiagnosticStatus {
-                level,
-                name: name.into(),
-                message: message.into(),
-                hardware_id: self.hardware_id.clone(),
-                values: values
-                    .iter()
-                    .map(|(k, v)| KeyValue {
-                        key: (*k).into(),
-                        value: v.clone(),
-                    })
-                    .collect(),
-            }],
-        })
+        self.publisher.publish(diagnostic_array(
+            now_ns,
+            &self.hardware_id,
+            name,
+            level,
+            message,
+            values,
+        ))
+    }
+}
+
+/// The `DiagnosticArray` of one status, as [`Diagnostics::publish`] sends it (also what replay
+/// writes to `/diagnostics`).
+pub fn diagnostic_array(
+    now_ns: i64,
+    hardware_id: &str,
+    name: &str,
+    level: DiagLevel,
+    message: &str,
+    values: &[(&str, String)],
+) -> DiagnosticArray {
+    let level = match level {
+        DiagLevel::Ok => DiagnosticStatus::OK,
+        DiagLevel::Warn => DiagnosticStatus::WARN,
+        DiagLevel::Error => DiagnosticStatus::ERROR,
+        DiagLevel::Stale => DiagnosticStatus::STALE,
+    };
+    DiagnosticArray {
+        header: Header {
+            stamp: ros_time(now_ns),
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level,
+            name: name.into(),
+            message: message.into(),
+            hardware_id: hardware_id.into(),
+            values: values
+                .iter()
+                .map(|(k, v)| KeyValue {
+                    key: (*k).into(),
+                    value: v.clone(),
+                })
+                .collect(),
+        }],
     }
 }
 
@@ -445,6 +470,20 @@ impl RosNode {
             .map(|p| p.clone())
             .unwrap_or_else(|e| e.into_inner().clone())
     }
+    /// A closure returning a snapshot of the served parameters (for other threads).
+    pub fn params_handle(&self) -> impl Fn() -> ParamStore + Send + 'static {
+        let p = self.params.clone();
+        move || {
+            p.lock()
+                .map(|p| p.clone())
+                .unwrap_or_else(|e| e.into_inner().clone())
+        }
+    }
+    /// Change the served parameters in place (e.g. mark some read-only after loading).
+    pub fn edit_params(&self, f: impl FnOnce(&mut ParamStore)) {
+        let mut p = self.params.lock().unwrap_or_else(|e| e.into_inner());
+        f(&mut p);
+    }
     /// Parameters accepted through the set services since the last call (name, new value).
     pub fn param_changes(&self) -> async_channel::Receiver<(String, ParamValue)> {
         self.param_changes.1.clone()
@@ -464,6 +503,13 @@ impl RosNode {
         } else {
             system_now_ns()
         }
+    }
+    /// The `/clock` time (ns; 0 before the first message) when the node started with
+    /// `use_sim_time`, for timers on sim time; `None` on the system clock.
+    pub fn sim_clock(&self) -> Option<Arc<AtomicI64>> {
+        self.use_sim_time
+            .load(Ordering::Relaxed)
+            .then(|| self.sim_time.clone())
     }
     /// A clock closure for drivers and the tracing bridge.
     pub fn clock(&self) -> impl Fn() -> i64 + Send + Sync + 'static {
@@ -555,6 +601,18 @@ impl RosNode {
             topic: abs.into(),
             malformed: Arc::new(AtomicU64::new(0)),
             node_malformed: self.malformed.clone(),
+        })
+    }
+
+    /// A diagnostics publisher on `topic` (remapped; commands QoS).
+    pub fn diagnostics_on(
+        &mut self,
+        topic: &str,
+        hardware_id: &str,
+    ) -> Result<Diagnostics, NodeError> {
+        Ok(Diagnostics {
+            publisher: self.publisher(topic, QosPreset::Commands)?,
+            hardware_id: hardware_id.into(),
         })
     }
 

@@ -13,7 +13,10 @@
 //!   [`Subscription`] (malformed samples dropped and counted), parameter services with
 //!   descriptions and ranges, `use_sim_time` + `/clock`, `/rosout` via [`init_tracing`],
 //!   [`Diagnostics`].
-//! - [`Core`] and [`Driver`]: a clock-injected core fed by subscriptions and timers;
+//! - [`Core`] (`handle(now: Time, input) -> output`) and [`NodeCodec`] (a node's parameters,
+//!   topics, message ↔ input/output mapping), run by the transports [`live::run`] (DDS,
+//!   timers, iceoryx2 sources, `/clock`) and [`replay::replay`] (in-process over a bag);
+//!   [`Driver`]: the live event loop;
 //!   [`Shutdown`]: SIGINT/SIGTERM with a last-output hook.
 //!
 //! # ROS distributions
@@ -37,7 +40,6 @@
 //! - install a tracing subscriber on its own (binaries call [`init_tracing`]);
 //! - define message types (that is `ste-msgs`);
 //! - contain node logic (cores are I/O-free structs implementing [`Core`]);
-//! - replay bags (the bag driver feeds the same [`Core`] with log times);
 //! - offer DDS security, actions, or lifecycle nodes.
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
@@ -46,11 +48,15 @@ pub mod args;
 pub mod dds;
 pub mod driver;
 pub mod intent;
+pub mod live;
 pub mod logging;
 pub mod params;
 pub mod qos;
+pub mod replay;
+pub mod runtime;
 pub mod shm;
 pub mod shutdown;
+pub mod time;
 
 pub use args::RosArgs;
 pub use dds::{Diagnostics, NodeError, Publisher, RosNode, Subscription};
@@ -58,7 +64,9 @@ pub use driver::{Core, Driver};
 pub use logging::init_tracing;
 pub use params::{ParamDecl, ParamStore, ParamValue, Range};
 pub use qos::QosPreset;
+pub use runtime::{NodeCodec, Output, Sink, Source, Wiring};
 pub use shutdown::Shutdown;
+pub use time::Time;
 
 /// Errors reading the environment.
 #[derive(Debug, thiserror::Error, PartialEq)]

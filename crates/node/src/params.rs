@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde_yaml::Value;
+use serde_yaml_ng::Value;
 
 use crate::args::RosArgs;
 
@@ -305,6 +305,7 @@ pub struct ParamStore {
     decls: BTreeMap<String, ParamDecl>,
     values: BTreeMap<String, ParamValue>,
     origins: BTreeMap<String, Origin>,
+    read_only_why: BTreeMap<String, String>,
     open: bool,
 }
 
@@ -318,6 +319,7 @@ impl ParamStore {
             decls: BTreeMap::new(),
             values: BTreeMap::new(),
             origins: BTreeMap::new(),
+            read_only_why: BTreeMap::new(),
             open: false,
         };
         let sim = ParamDecl::new(
@@ -354,7 +356,7 @@ impl ParamStore {
             s.apply_file_text(path, &text, fqn)?;
         }
         for (k, v) in &args.params {
-            let y: Value = serde_yaml::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            let y: Value = serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             s.apply(k, &y, Origin::CommandLine, fqn)?;
         }
         Ok(s)
@@ -379,7 +381,7 @@ impl ParamStore {
             s.apply_file_text(path, &text, fqn)?;
         }
         for (k, v) in &args.params {
-            let y: Value = serde_yaml::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
+            let y: Value = serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.clone()));
             s.apply(k, &y, Origin::CommandLine, fqn)?;
         }
         Ok(s)
@@ -412,7 +414,7 @@ impl ParamStore {
         text: &str,
         fqn: &str,
     ) -> Result<(), ParamError> {
-        let doc: Value = serde_yaml::from_str(text).map_err(|e| ParamError::Yaml {
+        let doc: Value = serde_yaml_ng::from_str(text).map_err(|e| ParamError::Yaml {
             path: path.into(),
             line: e.location().map_or(0, |l| l.line()),
             msg: e.to_string(),
@@ -497,7 +499,7 @@ impl ParamStore {
             invalid(format!(
                 "expected {}, got `{}`",
                 decl.default.type_name(),
-                serde_yaml::to_string(v).unwrap_or_default().trim()
+                serde_yaml_ng::to_string(v).unwrap_or_default().trim()
             ))
         })?;
         decl.check(&pv).map_err(invalid)?;
@@ -513,12 +515,33 @@ impl ParamStore {
             return Err(format!("parameter `{key}` is not declared"));
         };
         if decl.read_only {
-            return Err(format!("parameter `{key}` is read-only"));
+            return Err(match self.read_only_why.get(key) {
+                Some(why) => format!("parameter `{key}` is read-only: {why}"),
+                None => format!("parameter `{key}` is read-only"),
+            });
         }
         decl.check(&v)
             .map_err(|m| format!("parameter `{key}`: {m}"))?;
         self.values.insert(key.to_string(), v);
         Ok(())
+    }
+
+    /// Make `key` read-only after start-up, `why` being the reason a set is refused with
+    /// (e.g. "the subscriptions are made at start-up"). Unknown keys are ignored.
+    pub fn set_read_only(&mut self, key: &str, why: &str) {
+        if let Some(d) = self.decls.get_mut(key) {
+            d.read_only = true;
+            self.read_only_why.insert(key.to_string(), why.to_string());
+        }
+    }
+
+    /// Declare `decl` unless a parameter of that name exists already (e.g. one a file set in an
+    /// open store), so that every parameter of a node is listed and described.
+    pub fn declare_default(&mut self, decl: ParamDecl) {
+        if !self.decls.contains_key(&decl.name) {
+            self.values.insert(decl.name.clone(), decl.default.clone());
+            self.decls.insert(decl.name.clone(), decl);
+        }
     }
 
     /// Current value.
@@ -565,7 +588,7 @@ impl ParamStore {
     /// All values as a YAML map of nested keys (dotted names expanded), for a typed
     /// `serde::Deserialize` params struct.
     pub fn to_yaml(&self) -> Value {
-        let mut root = serde_yaml::Mapping::new();
+        let mut root = serde_yaml_ng::Mapping::new();
         for (k, v) in &self.values {
             let mut parts: Vec<&str> = k.split('.').collect();
             let Some(last) = parts.pop() else { continue };
@@ -620,11 +643,11 @@ pub fn node_matches(key: &str, fqn: &str) -> bool {
     false
 }
 
-fn flatten(prefix: &str, m: &serde_yaml::Mapping, out: &mut Vec<(String, Value)>) {
+fn flatten(prefix: &str, m: &serde_yaml_ng::Mapping, out: &mut Vec<(String, Value)>) {
     for (k, v) in m {
         let k = match k {
             Value::String(s) => s.clone(),
-            other => serde_yaml::to_string(other)
+            other => serde_yaml_ng::to_string(other)
                 .unwrap_or_default()
                 .trim()
                 .to_string(),

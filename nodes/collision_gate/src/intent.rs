@@ -3,8 +3,10 @@
 //! The payload and its sender live in [`ste_node::intent`] (shared with the navigator). The
 //! navigator sends [`NavigatorIntent`]s on the iceoryx2 service named by the node parameter
 //! `navigator_intent_service` (default [`DEFAULT_SERVICE`]; empty disables it) with
-//! [`ste_node::intent::IntentSender`]. The gate polls a
-//! [`ste_node::shm::ShmReceiver`] and feeds the core through [`IntentTracker::inputs`]:
+//! [`ste_node::intent::IntentSender`]. The live gate polls a
+//! [`ste_node::shm::ShmReceiver`], records each sample (and a loss) as a
+//! `ste_vln_msgs/NavigatorIntent` on `/collision_gate/navigator_intent` and feeds it to the core
+//! (`crate::node`); [`IntentTracker::inputs`] is the same mapping straight from samples:
 //!
 //! | received / judged | gate input |
 //! |---|---|

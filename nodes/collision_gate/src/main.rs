@@ -1,7 +1,7 @@
 //! `collision_gate`: the only writer of `/cmd_vel`.
 //!
-//! - `collision_gate --ros-args [--params-file P] [-p k:=v] [-r a:=b]`: live on DDS (wired by the
-//!   node runtime, `ste-node`: see `live.rs`).
+//! - `collision_gate --ros-args [--params-file P] [-p k:=v] [-r a:=b]`: live on DDS (the shared
+//!   runtime `ste_node::live` running the codec `collision_gate::node::GateNode`).
 //! - `collision_gate replay --input IN.mcap --output OUT.mcap [--params-file P] [--ros-args ...]`:
 //!   the same core over a bag in bag time.
 
@@ -56,26 +56,17 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             params_file,
             ros_args,
         }) => {
-            let params = if ros_args.is_empty() {
-                match &params_file {
-                    // its errors start with the file's name
-                    Some(p) => collision_gate::params_file::load_params(p)?,
-                    None => ste_gate::GateParams::default(),
-                }
-            } else {
-                let mut args = ste_node::RosArgs::parse(ros_args).context("parsing --ros-args")?;
-                if let Some(unexpected) = args.program.first() {
-                    anyhow::bail!(
-                        "unexpected argument `{unexpected}` (ROS arguments follow `--ros-args`)"
-                    );
-                }
-                if let Some(p) = params_file {
-                    args.params_files.insert(0, p);
-                }
-                collision_gate::live::params_from_ros_args(&args)
-                    .context("collision_gate parameters")?
-            };
-            let summary = collision_gate::replay::replay(&input, &output, params)
+            // the same loader as the live node: `--params-file` first, then the ROS arguments
+            let mut args = ste_node::RosArgs::parse(ros_args).context("parsing --ros-args")?;
+            if let Some(unexpected) = args.program.first() {
+                anyhow::bail!(
+                    "unexpected argument `{unexpected}` (ROS arguments follow `--ros-args`)"
+                );
+            }
+            if let Some(p) = params_file {
+                args.params_files.insert(0, p);
+            }
+            let summary = collision_gate::replay::replay(&args, &input, &output)
                 .with_context(|| format!("replaying {}", input.display()))?;
             println!("{summary}");
             Ok(ExitCode::SUCCESS)
@@ -83,7 +74,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         None => {
             // live DDS mode (ste-node): `collision_gate --ros-args ...`
             let args = ste_node::RosArgs::parse(cli.ros_args).context("parsing --ros-args")?;
-            collision_gate::live::run(args)?;
+            ste_node::live::run::<collision_gate::node::GateNode>(args)?;
             Ok(ExitCode::SUCCESS)
         }
     }

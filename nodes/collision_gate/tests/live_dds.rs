@@ -209,3 +209,22 @@ fn dds_latency_bench_runs_and_loses_nothing() {
         assert!(r.trim_end().ends_with("| 0 |"), "samples lost: {r}");
     }
 }
+
+/// `ros2 param set` through a real rclpy client: a lower `max_velocity` is applied (the gated
+/// `/cmd_vel` drops to it), a start-up parameter and an invalid value are refused with reasons,
+/// and the refused set leaves the applied one in force (`tests/oracles/node_gate_params.py`).
+#[test]
+fn parameter_set_is_applied_or_refused_with_a_reason() {
+    let Some(out) = run_oracle("node_gate_params.py", &[gate(), leo()]) else {
+        return;
+    };
+    for k in [
+        "ok applied max_velocity 0.1",
+        "ok refused scan_topic",
+        "ok refused footprint_padding",
+        "ok limit kept",
+        "PASS",
+    ] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}

@@ -235,7 +235,9 @@ fn replay_real_mumble_bags_nothing_passes_that_collides() {
         let output = dir.path().join(format!("out{i}.mcap"));
         let scans = synth_input(src, &input, 15.0);
         assert!(scans > 20, "{}: only {scans} scans", src.display());
-        let summary = collision_gate::replay::replay(&input, &output, p.clone()).expect("replay");
+        let summary =
+            collision_gate::replay::replay(&ste_node::RosArgs::default(), &input, &output)
+                .expect("replay");
         println!("{}:\n{summary}", src.display());
         assert_eq!(summary.undecodable, 0);
         zero_for_obstacle += summary.obstacle_stops as usize;

@@ -33,8 +33,8 @@ struct LiveCore(Navigator);
 impl Core for LiveCore {
     type Input = Input;
     type Output = (i64, Outputs);
-    fn handle(&mut self, now_ns: i64, input: Input) -> (i64, Outputs) {
-        (now_ns, self.0.handle(now_ns, input))
+    fn handle(&mut self, now: ste_node::Time, input: Input) -> (i64, Outputs) {
+        (now.nanos(), self.0.handle(now.nanos(), input))
     }
 }
 

@@ -79,7 +79,8 @@ struct EchoCore {
 impl Core for EchoCore {
     type Input = In;
     type Output = Out;
-    fn handle(&mut self, now: i64, input: In) -> Out {
+    fn handle(&mut self, now: ste_node::Time, input: In) -> Out {
+        let now = now.nanos();
         match input {
             In::Recv(kind, json) => Out::Print(format!("RECV {kind} {json}")),
             In::Tick => {
