@@ -360,10 +360,15 @@ pub fn backproject(
             if !(z.is_finite() && z > 0.0 && z <= max_range && x.is_finite() && y.is_finite()) {
                 continue;
             }
+            let p = Point3::new(x * z, y * z, z);
+            // A ray far outside the image (a wild lens model) can overflow f32.
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                continue;
+            }
             out.push(DepthPoint {
                 u: u as u32,
                 v: v as u32,
-                p: Point3::new(x * z, y * z, z),
+                p,
             });
         }
     }

@@ -334,3 +334,18 @@ fn counter_counts_drops_by_reason() {
     assert_eq!(keys, ["bad_step", "data_too_short"]);
     assert!(c.last_error().unwrap().contains("data too short"));
 }
+
+#[test]
+fn huge_rays_give_no_infinite_points() {
+    // Fuzz finding (camera_backproject): a lens model whose rays overflow f32 after × depth.
+    let mut c = caminfo();
+    c.k = [1e-6, 0.0, 2.0, 0.0, 1e-6, 1.0, 0.0, 0.0, 1.0];
+    c.d = vec![0.0; 5];
+    let model = CameraModel::from_camera_info(&c, Rectification::Raw).unwrap();
+    let mut rays = RayTable::new(&model);
+    rays.rays[0] = [3e38, 0.0];
+    let depth = DepthImage::from_millimetres(4, 2, &[60000; 8]);
+    let pts = backproject(&depth, &rays, 1, 100.0).unwrap();
+    assert!(pts.iter().all(|p| p.p.coords.iter().all(|v| v.is_finite())));
+    assert_eq!(pts.len(), 7, "only the overflowing pixel is skipped");
+}
