@@ -482,7 +482,7 @@ fn efficientnet_preprocess(view: RgbView<'_>) -> Vec<f32> {
     // TensorFlow computes the crop size in f32 and truncates
     let crop = ((VIEW_INPUT as f32 / (VIEW_INPUT + 32) as f32) * w.min(h) as f32) as usize;
     let crop = crop.max(1);
-    let (oy, ox) = ((h - crop + 1) / 2, (w - crop + 1) / 2);
+    let (oy, ox) = ((h - crop).div_ceil(2), (w - crop).div_ceil(2));
     let t = tf_bicubic_taps(crop, VIEW_INPUT);
     let img = resample(view, (ox, oy, crop, crop), &t, &t);
     let plane = VIEW_INPUT * VIEW_INPUT;

@@ -26,15 +26,18 @@ pub trait Core {
     fn handle(&mut self, now: Time, input: Self::Input) -> Self::Output;
 }
 
+/// Sender and receiver of sim-time ticks, each with its due time.
+type TickChannel<I> = (
+    async_channel::Sender<(Time, I)>,
+    async_channel::Receiver<(Time, I)>,
+);
+
 /// Collects the input sources of a core, then runs it.
 pub struct Driver<I: Send + 'static> {
     tx: async_channel::Sender<I>,
     rx: async_channel::Receiver<I>,
     /// Sim-time ticks with their due times (handled before other inputs when both are ready).
-    ticks: (
-        async_channel::Sender<(Time, I)>,
-        async_channel::Receiver<(Time, I)>,
-    ),
+    ticks: TickChannel<I>,
     tasks: Vec<std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send>>>,
 }
 

@@ -198,7 +198,8 @@ pub fn run<N: NodeCodec>(args: RosArgs) -> anyhow::Result<()> {
         pubs.push((o.make_pub)(&mut node, &abs, o.qos)?);
         out_topics.push(abs);
     }
-    let diag = node.diagnostics_on(&wiring.diagnostics_topic, &node.name().to_string())?;
+    let name = node.name().to_owned();
+    let diag = node.diagnostics_on(&wiring.diagnostics_topic, &name)?;
     node.start()?;
 
     let node_name = node.name().to_string();

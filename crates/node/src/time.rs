@@ -24,7 +24,7 @@ impl Time {
         self.0 as f64 * 1e-9
     }
     /// `self + d` (saturating).
-    pub fn add(self, d: std::time::Duration) -> Time {
+    pub fn after(self, d: std::time::Duration) -> Time {
         Time(
             self.0
                 .saturating_add(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX)),

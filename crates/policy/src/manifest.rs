@@ -280,7 +280,7 @@ impl Manifest {
         if d.d_text == 0 || d.d_view == 0 || d.d_model == 0 || d.heads == 0 {
             return err("dims", format!("{d:?} has a zero dimension"));
         }
-        if d.d_model % d.heads != 0 {
+        if !d.d_model.is_multiple_of(d.heads) {
             return err(
                 "dims.heads",
                 format!(

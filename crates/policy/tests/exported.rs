@@ -348,10 +348,13 @@ fn truncated_or_garbage_models_are_errors_not_panics() {
     }
 }
 
+/// One manifest edit and the field its error must name.
+type ManifestCase = (&'static str, Box<dyn Fn(&mut Value)>);
+
 #[test]
 fn malformed_or_lying_manifests_are_refused_naming_the_field() {
     let base = manifest_json();
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let cases: Vec<ManifestCase> = vec![
         ("format", Box::new(|m| m["format"] = "onnx".into())),
         (
             "contract_version",
