@@ -4,7 +4,8 @@
 //! heading is nearest the candidate's) to the successors of the fine-retrieved events, i.e. to what should
 //! come next (the best match counts; with no successor the fine-retrieved events themselves are used).
 //! STOP is chosen when the current (forward) view matches an event of the goal room with a cosine at or
-//! above a threshold. The instruction enters only through retrieval (which events, which goal room).
+//! above a threshold. The instruction enters only through retrieval (which events, which goal room), so
+//! [`Policy::uses_instruction`] is false and [`crate::TokenEmbeddings::none`] may be passed.
 
 use crate::error::PolicyError;
 use crate::step::{Policy, Scores, Step, angle_gap, check_step};
@@ -81,9 +82,12 @@ impl Policy for KnowledgeBaseline {
     fn view_dim(&self) -> usize {
         self.params.view_dim
     }
+    fn uses_instruction(&self) -> bool {
+        false
+    }
     fn step(&self, step: &Step<'_>) -> Result<Scores, PolicyError> {
         let d = self.params.view_dim;
-        check_step(step, d)?;
+        check_step(step, d, false)?;
         let p = step.panorama;
         let k = step.knowledge;
         let targets = if k.next.is_empty() {

@@ -91,7 +91,7 @@ impl ExportedPolicy {
     pub fn tensors(&self, step: &Step<'_>) -> Result<Vec<Tensor>, PolicyError> {
         let m = &self.manifest;
         let d_view = m.dims.d_view;
-        check_step(step, d_view)?;
+        check_step(step, d_view, true)?;
         let t = step.instruction;
         if t.dim != m.dims.d_text {
             return Err(PolicyError::input(

@@ -42,5 +42,5 @@ pub use manifest::{CONTRACT_VERSION, INPUT_NAMES, Manifest, OUTPUT_NAME};
 pub use ste_infer::EngineKind;
 pub use step::{
     Action, Candidate, Knowledge, Panorama, Policy, Scores, Step, TokenEmbeddings, angle_gap,
-    goal_nodes, goal_room,
+    goal_nodes, goal_room, goal_seeds,
 };

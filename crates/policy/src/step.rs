@@ -28,6 +28,16 @@ impl TokenEmbeddings {
         Ok(Self { data, len, dim })
     }
 
+    /// No instruction: for a policy whose [`Policy::uses_instruction`] is false (the knowledge-guided
+    /// baseline reads the instruction only through retrieval), so that no text is encoded for it.
+    pub fn none() -> Self {
+        Self {
+            data: Vec::new(),
+            len: 0,
+            dim: 0,
+        }
+    }
+
     /// Encode `text` (the augmented instruction) with ste-infer's MiniLM.
     pub fn encode(enc: &ste_infer::TextEncoder, text: &str) -> Result<Self, PolicyError> {
         let (data, len) = enc.encode_tokens(text)?;
@@ -126,6 +136,16 @@ pub fn goal_room<'k>(kg: &'k Kg, sub: &Subgraph) -> Option<&'k str> {
     sub.seeds.first().map(|h| kg.target_room(h.id))
 }
 
+/// The coarse seeds whose target room is `room` (the events the instruction matched that lie there), best
+/// first: what the goal itself looks like, as opposed to anywhere in the goal room ([`goal_nodes`]).
+pub fn goal_seeds(kg: &Kg, sub: &Subgraph, room: &str) -> Vec<u32> {
+    sub.seeds
+        .iter()
+        .map(|h| h.id)
+        .filter(|&id| kg.target_room(id) == room)
+        .collect()
+}
+
 /// The subgraph's nodes whose target room is `room` (events arriving there, scenes of it), in subgraph order.
 pub fn goal_nodes(kg: &Kg, sub: &Subgraph, room: &str) -> Vec<u32> {
     sub.nodes
@@ -200,6 +220,11 @@ pub trait Policy: Send + Sync {
     fn view_dim(&self) -> usize;
     /// Score the candidates and STOP.
     fn step(&self, step: &Step<'_>) -> Result<Scores, PolicyError>;
+    /// Whether [`Step::instruction`] is read (false: [`TokenEmbeddings::none`] may be passed and the
+    /// caller need not encode I'_t).
+    fn uses_instruction(&self) -> bool {
+        true
+    }
 
     /// Refuse a KG whose video features come from another encoder or have another dimension.
     fn check_kg(&self, kg: &Kg) -> Result<(), PolicyError> {
@@ -230,8 +255,12 @@ pub fn angle_gap(a: f32, b: f32) -> f32 {
     d.min(std::f32::consts::TAU - d)
 }
 
-/// Check the common shape of a step against a view dimension.
-pub(crate) fn check_step(step: &Step<'_>, view_dim: usize) -> Result<(), PolicyError> {
+/// Check the common shape of a step against a view dimension (and the instruction when `instruction`).
+pub(crate) fn check_step(
+    step: &Step<'_>,
+    view_dim: usize,
+    instruction: bool,
+) -> Result<(), PolicyError> {
     let p = step.panorama;
     if p.dim != view_dim {
         return Err(PolicyError::input(
@@ -294,6 +323,9 @@ pub(crate) fn check_step(step: &Step<'_>, view_dim: usize) -> Result<(), PolicyE
                 ),
             ));
         }
+    }
+    if !instruction {
+        return Ok(());
     }
     let t = step.instruction;
     if t.len == 0 || t.data.len() != t.len * t.dim {

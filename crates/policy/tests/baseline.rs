@@ -6,7 +6,7 @@ use ste_kg::{CoarseParams, Kg, Search, WriteOptions, coarse, fine, synth, write_
 use ste_policy::baseline::{STOP_BONUS, cosine};
 use ste_policy::{
     Action, BaselineParams, Candidate, Knowledge, KnowledgeBaseline, Panorama, Policy, Step,
-    TokenEmbeddings, goal_nodes, goal_room,
+    TokenEmbeddings, goal_nodes, goal_room, goal_seeds,
 };
 
 /// Reference cosine in f64 (0 for a zero vector).
@@ -296,4 +296,28 @@ fn follows_the_successors_and_stops_in_the_goal_room() {
         .unwrap();
     assert_eq!(s.action(), Action::Stop, "{s:?}");
     assert!(s.stop > STOP_BONUS);
+
+    // The goal seeds: the seeds in the goal room, best first, a subset of the goal-room nodes.
+    let seeds = goal_seeds(&kg, &sub, &room);
+    assert_eq!(seeds[0], sub.seeds[0].id);
+    assert!(seeds.iter().all(|id| goal.contains(id)));
+    let want: Vec<u32> = sub
+        .seeds
+        .iter()
+        .map(|h| h.id)
+        .filter(|&id| kg.target_room(id) == room)
+        .collect();
+    assert_eq!(seeds, want);
+
+    // The baseline does not read the instruction: no token embeddings are needed.
+    assert!(!base.uses_instruction());
+    let s = base
+        .step(&Step {
+            instruction: &TokenEmbeddings::none(),
+            panorama: &at_goal,
+            knowledge: &k,
+            candidates: &cands,
+        })
+        .unwrap();
+    assert_eq!(s.action(), Action::Stop, "{s:?}");
 }
