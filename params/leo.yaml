@@ -72,7 +72,13 @@ navigator:
     navigator_intent_service: "ste_vln/navigator/intent"   # = collision_gate's
     kg_file: "data/demo_kg/demo.kg"
     text_encoder_dir: ""                # empty: the model cache of scripts/fetch_models.sh
-    policy_dir: ""                      # empty: the knowledge-guided baseline
+    policy_dir: ""                      # exported policy dir (STEM.onnx + STEM.manifest.json); empty: the knowledge-guided baseline
+    # The panorama's view encoder: efficientnet-lite0 | dinov2-small | none. A KG whose video_encoder
+    # differs is refused at start; one with synthetic video features (the demo KG) runs without view
+    # features (fine retrieval off), and says so.
+    view_encoder: "efficientnet-lite0"  # efficientnet-lite0 | dinov2-small | none; must equal the KG's video_encoder
+    view_encoder_dir: ""                # empty: $STE_VIEW_MODEL_DIR/NAME or the model cache of scripts/fetch_models.sh
+    baseline_stop_threshold: 0.8        # baseline STOP: cosine of the forward view to a goal seed's video feature (EfficientNet: same place 0.53-0.86, other rooms 0.18-0.45)
     coarse_top_k: 5
     coarse_max_depth: 8
     coarse_max_nodes: 64

@@ -146,7 +146,7 @@ def main(nav_bin, params, kg):
     spin_until(lambda: diag_has("non-finite"), 10, "diagnostics naming the NaN odometry")
     state["nan"] = False
     state["short"] = True
-    spin_until(lambda: diag_has("data has 100 bytes"), 10, "diagnostics naming the truncated image")
+    spin_until(lambda: diag_has("data too short: 100 bytes"), 10, "diagnostics naming the truncated image")
     state["short"] = False
     assert nav.poll() is None, "the navigator died on bad input"
 

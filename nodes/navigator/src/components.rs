@@ -4,8 +4,8 @@
 //! | stage | trait | shipped implementation |
 //! |---|---|---|
 //! | retrieving (coarse) and deciding (fine, augmentation) | [`Retriever`] | [`crate::knowledge::KgRetriever`]: YE-KG + MiniLM |
-//! | observing (one feature per view) | [`ViewEncoder`] | none yet in this crate: without one, fine retrieval is skipped and said so |
-//! | deciding (scores per candidate + STOP) | [`Policy`] | [`crate::baseline::KnowledgeGuidedBaseline`] when no trained policy is installed |
+//! | observing (one feature per view) | [`ViewEncoder`] | [`crate::view::InferViewEncoder`]: ste-infer's EfficientNet-Lite0 / DINOv2-small (`view_encoder`); without one, fine retrieval is skipped and said so |
+//! | deciding (scores per candidate + STOP) | [`Policy`] | [`crate::policy::PolicyAdapter`]: ste-policy's exported policy (`policy_dir`), else its knowledge-guided baseline |
 //!
 //! Errors are plain strings: the core puts them into the status `message` and the diagnostics.
 
@@ -51,7 +51,9 @@ pub struct FineOut {
     pub hit_features: Vec<Vec<f32>>,
     /// Video features of `next`, same order.
     pub next_features: Vec<Vec<f32>>,
-    /// Video features of the subgraph events that lie in the goal rooms.
+    /// What the goal looks like (the baseline's STOP): video features of the coarse seeds that
+    /// lie in the goal room (the target room of the best seed), else of every goal-room event
+    /// of the subgraph.
     pub goal_features: Vec<Vec<f32>>,
 }
 

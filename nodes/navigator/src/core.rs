@@ -409,13 +409,20 @@ impl Navigator {
         encoder: Option<Box<dyn ViewEncoder>>,
         policy: Box<dyn Policy>,
     ) -> Navigator {
+        let view = encoder.as_ref().map_or_else(
+            || "none (no view features: fine retrieval off)".to_string(),
+            |e| e.name(),
+        );
         let message = if policy.is_baseline() {
             format!(
-                "waiting for an instruction; no trained policy installed: running the knowledge-guided baseline ({})",
+                "waiting for an instruction; no trained policy installed: running the knowledge-guided baseline ({}); view encoder {view}",
                 policy.name()
             )
         } else {
-            format!("waiting for an instruction; policy {}", policy.name())
+            format!(
+                "waiting for an instruction; policy {}; view encoder {view}",
+                policy.name()
+            )
         };
         Navigator {
             p: params,
@@ -1375,6 +1382,12 @@ impl Navigator {
                     kv("state", self.state.name().into()),
                     kv("policy", name),
                     kv("knowledge_guided_baseline", baseline.to_string()),
+                    kv(
+                        "view_encoder",
+                        self.encoder
+                            .as_ref()
+                            .map_or_else(|| "none".to_string(), |e| e.name()),
+                    ),
                     kv("decisions", self.counters.decisions.to_string()),
                     kv("rejected_camera", b[0].to_string()),
                     kv("rejected_odometry", b[1].to_string()),

@@ -59,6 +59,15 @@ impl TextEmbed for ste_infer::TextEncoder {
     }
 }
 
+impl<T: TextEmbed + ?Sized> TextEmbed for std::sync::Arc<T> {
+    fn embed(&self, text: &str) -> Result<Vec<f32>, String> {
+        (**self).embed(text)
+    }
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+}
+
 /// Retrieval settings (from the parameters).
 #[derive(Debug, Clone, Copy)]
 pub struct RetrievalParams {
@@ -209,17 +218,19 @@ impl Retriever for KgRetriever {
         ranked.extend(r.next.iter().copied());
         let augmented = ste_kg::augment(&self.instruction, &self.kg, &ranked, self.p.mix);
         let hit_ids: Vec<u32> = r.hits.iter().map(|h| h.id).collect();
-        let goal_room = sub
-            .seeds
-            .first()
-            .map(|h| self.kg.target_room(h.id).to_string())
-            .unwrap_or_default();
-        let goal_ids: Vec<u32> = sub
-            .nodes
-            .iter()
-            .copied()
-            .filter(|&id| self.kg.target_room(id) == goal_room)
-            .collect();
+        // what the goal looks like: the seeds (the events the instruction matched) that lie in
+        // the goal room, else every goal-room event of the subgraph
+        let goal_ids = match ste_policy::goal_room(&self.kg, sub) {
+            Some(room) => {
+                let seeds = ste_policy::goal_seeds(&self.kg, sub, room);
+                if seeds.is_empty() {
+                    ste_policy::goal_nodes(&self.kg, sub, room)
+                } else {
+                    seeds
+                }
+            }
+            None => Vec::new(),
+        };
         Ok(FineOut {
             hits: r
                 .hits

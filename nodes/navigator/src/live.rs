@@ -72,6 +72,11 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
             QosPreset::SensorData,
         )?;
         driver.subscribe(c, |m| Some(convert::compressed(&m)));
+        let d = node.subscription::<CompressedImage>(
+            &format!("{}/compressedDepth", p.depth_topic),
+            QosPreset::SensorData,
+        )?;
+        driver.subscribe(d, |m| convert::compressed_depth(&m));
     } else {
         let c = node.subscription::<Image>(&p.color_topic, QosPreset::SensorData)?;
         driver.subscribe(c, |m| Some(convert::colour_image(&m)));

@@ -3,6 +3,7 @@
 //! a loaded [`ParamStore`] into [`NavigatorParams`] and [`NavigatorParams::validate`] checks
 //! what a range cannot (enumerations, orderings), each error naming the parameter.
 
+use ste_infer::ViewModel;
 use ste_node::params::{ParamError, ParamStore};
 use ste_node::{ParamDecl, ParamValue, Range, RosArgs};
 
@@ -55,6 +56,10 @@ pub struct NavigatorParams {
     pub kg_file: String,
     pub text_encoder_dir: String,
     pub policy_dir: String,
+    /// `None`: `view_encoder: none` (no view features, fine retrieval off).
+    pub view_encoder: Option<ViewModel>,
+    pub view_encoder_dir: String,
+    pub baseline_stop_threshold: f64,
     pub coarse_top_k: u32,
     pub coarse_max_depth: u32,
     pub coarse_max_nodes: u32,
@@ -221,7 +226,24 @@ pub fn decls() -> Vec<ParamDecl> {
         s(
             "policy_dir",
             "",
-            "exported policy (ONNX + manifest); empty: the knowledge-guided baseline",
+            "exported policy: a directory with one `<stem>.manifest.json` + its ONNX (or the manifest itself); empty: the knowledge-guided baseline",
+        ),
+        s(
+            "view_encoder",
+            "efficientnet-lite0",
+            "view encoder of the panorama: `efficientnet-lite0`, `dinov2-small` (must equal the KG's video_encoder) or `none` (no view features, fine retrieval off)",
+        ),
+        s(
+            "view_encoder_dir",
+            "",
+            "directory with the view encoder's model.onnx; empty: $STE_VIEW_MODEL_DIR/<name>, else the model cache of scripts/fetch_models.sh",
+        ),
+        f(
+            "baseline_stop_threshold",
+            0.8,
+            -1.0,
+            1.0,
+            "knowledge-guided baseline: STOP once the forward view's cosine to a goal seed's video feature reaches this",
         ),
         i("coarse_top_k", 5, 1, 100, "coarse retrieval seeds (K)"),
         i(
@@ -506,6 +528,15 @@ fn read(st: &ParamStore) -> Result<NavigatorParams, Invalid> {
             ));
         }
     };
+    let view_encoder = match s("view_encoder")?.as_str() {
+        "none" => None,
+        o => Some(o.parse::<ViewModel>().map_err(|e| {
+            inv(
+                "view_encoder",
+                format!("{e}; or `none` for no view features"),
+            )
+        })?),
+    };
     Ok(NavigatorParams {
         base_frame_id: s("base_frame_id")?,
         odom_frame_id: s("odom_frame_id")?,
@@ -531,6 +562,9 @@ fn read(st: &ParamStore) -> Result<NavigatorParams, Invalid> {
         kg_file: s("kg_file")?,
         text_encoder_dir: s("text_encoder_dir")?,
         policy_dir: s("policy_dir")?,
+        view_encoder,
+        view_encoder_dir: s("view_encoder_dir")?,
+        baseline_stop_threshold: f("baseline_stop_threshold")?,
         coarse_top_k: u("coarse_top_k")?,
         coarse_max_depth: u("coarse_max_depth")?,
         coarse_max_nodes: u("coarse_max_nodes")?,
@@ -619,6 +653,18 @@ mod tests {
         let p = from_ros_args(&args(&["--ros-args", "--params-file", yaml])).unwrap();
         assert_eq!(p.goal_output, GoalOutput::Intent);
         assert_eq!(p.kg_file, "data/demo_kg/demo.kg");
+        assert_eq!(p.view_encoder, Some(ViewModel::EfficientNetLite0));
+        let p = from_ros_args(&args(&[
+            "--ros-args",
+            "--params-file",
+            yaml,
+            "-p",
+            "view_encoder:=dinov2-small",
+        ]))
+        .unwrap();
+        assert_eq!(p.view_encoder, Some(ViewModel::Dinov2Small));
+        let p = from_ros_args(&args(&["--ros-args", "-p", "view_encoder:=none"])).unwrap();
+        assert_eq!(p.view_encoder, None);
     }
 
     #[test]
@@ -626,6 +672,8 @@ mod tests {
         let cases = [
             ("goal_output:=drive", "goal_output"),
             ("panorama_mode:=spin", "panorama_mode"),
+            ("view_encoder:=resnet", "view_encoder"),
+            ("baseline_stop_threshold:=1.5", "baseline_stop_threshold"),
             ("max_vel_theta:=0.9", "max_vel_theta"),
             ("panorama_views:=0", "panorama_views"),
             ("kg_file:=''", "kg_file"),

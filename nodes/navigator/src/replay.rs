@@ -112,6 +112,7 @@ enum Role {
     Colour,
     ColourCompressed,
     Depth,
+    DepthCompressed,
     Tf,
     TfStatic,
 }
@@ -195,6 +196,10 @@ pub fn replay(
         ("/tf".into(), Role::Tf),
         ("/tf_static".into(), Role::TfStatic),
     ];
+    let depth = norm(&p.depth_topic);
+    if typ(&depth).is_none() {
+        roles.push((format!("{depth}/compressedDepth"), Role::DepthCompressed));
+    }
     let colour = norm(&p.color_topic);
     let compressed = format!("{colour}/compressed");
     if typ(&colour).is_some() {
@@ -281,6 +286,10 @@ pub fn replay(
             },
             Role::Depth => match bag.decode_typed::<Image>(&msg) {
                 Ok(m) => convert::depth_image(&m).into_iter().collect(),
+                Err(e) => vec![undecodable(InputKind::Camera, e)],
+            },
+            Role::DepthCompressed => match bag.decode_typed::<CompressedImage>(&msg) {
+                Ok(m) => convert::compressed_depth(&m).into_iter().collect(),
                 Err(e) => vec![undecodable(InputKind::Camera, e)],
             },
             Role::Tf | Role::TfStatic => match bag.decode_typed::<TFMessage>(&msg) {

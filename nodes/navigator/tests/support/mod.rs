@@ -100,6 +100,21 @@ fn header(ns: i64, frame: &str) -> Header {
 /// scans (10 Hz, a wall `wall` m ahead), colour + depth images (15 Hz, 8x6) and the
 /// instruction at 1 s (and `extra` more `(time_s, text)`).
 pub fn write_run_bag(path: &Path, secs: f64, wall: f32, instruction: &str, extra: &[(f64, &str)]) {
+    write_run_bag_with(path, secs, wall, instruction, extra, None)
+}
+
+/// An RGB8 image: width, height, packed pixels.
+pub type Rgb = (u32, u32, Vec<u8>);
+
+/// [`write_run_bag`] with `colour` as every colour frame (else an 8x6 pattern).
+pub fn write_run_bag_with(
+    path: &Path,
+    secs: f64,
+    wall: f32,
+    instruction: &str,
+    extra: &[(f64, &str)],
+    colour: Option<&Rgb>,
+) {
     let mut w = BagWriter::create(path, WriterOptions::default()).unwrap();
     w.add_topic(&TopicSpec::of::<StringMsg>("/instruction"))
         .unwrap();
@@ -180,21 +195,25 @@ pub fn write_run_bag(path: &Path, secs: f64, wall: f32, instruction: &str, extra
                 .unwrap();
             }
             _ => {
+                let (width, height, data) = match colour {
+                    Some((w, h, d)) => (*w, *h, d.clone()),
+                    None => (8, 6, (0..144).map(|i| (i * 7 % 251) as u8).collect()),
+                };
                 let img = Image {
                     header: header(t, "camera_color_optical_frame"),
-                    height: 6,
-                    width: 8,
+                    height,
+                    width,
                     encoding: "rgb8".into(),
                     is_bigendian: 0,
-                    step: 24,
-                    data: (0..144).map(|i| (i * 7 % 251) as u8).collect(),
+                    step: width * 3,
+                    data,
                 };
                 w.write("/camera/camera/color/image_raw", log, &img)
                     .unwrap();
                 let depth = Image {
                     encoding: "16UC1".into(),
-                    step: 16,
-                    data: vec![0x10; 96],
+                    step: img.width * 2,
+                    data: vec![0x10; (img.width * img.height * 2) as usize],
                     ..img
                 };
                 w.write(
@@ -212,4 +231,136 @@ pub fn write_run_bag(path: &Path, secs: f64, wall: f32, instruction: &str, extra
 /// The built `navigator` binary.
 pub fn navigator_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_navigator"))
+}
+
+/// The view encoder's model directory, else None (after `skip`).
+pub fn view_model(m: ste_infer::ViewModel) -> Option<PathBuf> {
+    let d = m.default_dir();
+    if d.join("model.onnx").exists() {
+        Some(d)
+    } else {
+        skip(&format!(
+            "view encoder {m} absent at {} (run scripts/fetch_models.sh)",
+            d.display()
+        ));
+        None
+    }
+}
+
+/// A binary PPM (P6, 8-bit) of the simulator's textures: real photographs (nodes/sim/textures).
+pub fn texture(name: &str) -> Rgb {
+    let bytes = std::fs::read(repo_root().join("nodes/sim/textures").join(name)).unwrap();
+    // header: P6 <ws> w <ws> h <ws> 255 <one ws>
+    let mut fields = Vec::new();
+    let mut i = 0;
+    while fields.len() < 4 {
+        while bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let start = i;
+        while !bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        fields.push(String::from_utf8_lossy(&bytes[start..i]).to_string());
+    }
+    assert_eq!(fields[0], "P6");
+    assert_eq!(fields[3], "255");
+    let (w, h): (u32, u32) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
+    let data = bytes[i + 1..i + 1 + (w * h * 3) as usize].to_vec();
+    (w, h, data)
+}
+
+/// A channel permutation and/or horizontal mirror of an image: another-looking room from the
+/// same photograph.
+pub fn variant(img: &Rgb, perm: [usize; 3], mirror: bool) -> Rgb {
+    let (w, h, d) = img;
+    let mut out = Vec::with_capacity(d.len());
+    for y in 0..*h as usize {
+        for x in 0..*w as usize {
+            let sx = if mirror { *w as usize - 1 - x } else { x };
+            let p = &d[(y * *w as usize + sx) * 3..][..3];
+            out.extend_from_slice(&[p[perm[0]], p[perm[1]], p[perm[2]]]);
+        }
+    }
+    (*w, *h, out)
+}
+
+/// The image each room of the demo KG "looks like" in [`real_feature_kg`]: the kitchen is the TUM
+/// desk, the hallway the corridor, the bathroom the red lab, the other rooms variants of them and
+/// of the floor. (`desk2.ppm`, `lab_red2.ppm` and `wall_corridor2.ppm`, other shots of the same places, are kept out:
+/// they are what the camera sees.)
+pub fn room_image(room: &str) -> Rgb {
+    let desk = texture("desk.ppm");
+    let corridor = texture("wall_corridor.ppm");
+    let lab = texture("lab_red.ppm");
+    let floor = texture("floor.ppm");
+    match room {
+        "kitchen" => desk,
+        "hallway" => corridor,
+        "bathroom" => lab,
+        "living room" => variant(&lab, [2, 1, 0], true),
+        "bedroom" => variant(&corridor, [1, 2, 0], true),
+        "dining room" => floor,
+        "study" => variant(&floor, [2, 0, 1], true),
+        "laundry room" => variant(&lab, [1, 0, 2], false),
+        "balcony" => variant(&corridor, [2, 1, 0], false),
+        "garage" => variant(&floor, [1, 2, 0], false),
+        "staircase" => variant(&corridor, [0, 2, 1], true),
+        _ => variant(&lab, [0, 2, 1], true),
+    }
+}
+
+/// The demo KG (real MiniLM text embeddings, its records and edges) with **real** video
+/// features: each node's feature is `encoder`'s feature of its target room's [`room_image`],
+/// and `video_encoder` = the encoder's name. Written to `out`.
+pub fn real_feature_kg(out: &Path, encoder: &ste_infer::ViewEncoder) -> PathBuf {
+    use std::collections::BTreeMap;
+    use ste_kg::{Kg, KgData, NodeRecord, WriteOptions};
+    let demo = Kg::open(&demo_kg()).unwrap();
+    let n = demo.num_nodes();
+    let text = demo.text_embeddings().unwrap();
+    let mut by_room: BTreeMap<String, Vec<f32>> = BTreeMap::new();
+    let mut nodes = Vec::with_capacity(n);
+    let mut text_rows = Vec::with_capacity(n * demo.text_dim());
+    let mut video = Vec::with_capacity(n * encoder.dim());
+    for id in 0..n as u32 {
+        let room = demo.target_room(id).to_string();
+        let f = by_room.entry(room.clone()).or_insert_with(|| {
+            let (w, h, d) = room_image(&room);
+            encoder.encode(w as usize, h as usize, &d).unwrap()
+        });
+        video.extend_from_slice(f);
+        text_rows.extend(text.row(id as usize));
+        nodes.push(NodeRecord {
+            label: demo.label(id),
+            video: demo.video(id).to_string(),
+            order: demo.order(id),
+            source_room: demo.source_room(id).to_string(),
+            action: demo.action(id).to_string(),
+            target_room: room,
+            description: demo.text(id).to_string(),
+            clip_s: demo.clip_s(id),
+        });
+    }
+    let mut meta = BTreeMap::new();
+    meta.insert("video_encoder".to_string(), encoder.name().to_string());
+    meta.insert(
+        "text_encoder".to_string(),
+        demo.metadata()
+            .get("text_encoder")
+            .cloned()
+            .unwrap_or_default(),
+    );
+    let data = KgData {
+        nodes,
+        text_dim: demo.text_dim(),
+        video_dim: encoder.dim(),
+        text: text_rows,
+        video,
+        edges: demo.edges(),
+        meta,
+    };
+    let path = out.join("real.kg");
+    ste_kg::write_kg(&path, &data, &WriteOptions::default()).unwrap();
+    path
 }
