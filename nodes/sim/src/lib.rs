@@ -7,12 +7,14 @@
 //! - [`grid`]: free space for the footprint, geodesic distances.
 //! - [`robot`]: differential-drive base with the Leo's limits; parry3d contact checks.
 //! - [`metrics`], [`episode`]: goals, SR / OSR / SPL / NE / TL, episode files and generator.
+//! - [`live`]: `sim run`, the simulator live over DDS (ste-node) with `/clock`.
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
 pub mod agent;
 pub mod episode;
 pub mod grid;
+pub mod live;
 pub mod metrics;
 pub mod png;
 pub mod record;

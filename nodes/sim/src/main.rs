@@ -4,6 +4,8 @@
 //! sim eval --world W.yaml --episodes E.jsonl [--json] [--record DIR] [--agent expert|random]
 //! sim tour --world W.yaml --out tour.mcap [--camera-hz 2]
 //! sim episodes --world W.yaml --out DIR [--train N] [--val N] [--seed S]
+//! sim run --world W.yaml [--seed N] [--start X,Y,YAW] [--rate R] [--camera-hz H] [--duration S]
+//!         [--summary-json PATH] [--cmd-vel-timeout S] --ros-args [-r ...] [-p ...]
 //! ```
 use std::io::Write;
 use std::path::PathBuf;
@@ -83,6 +85,49 @@ enum Cmd {
         #[arg(long, default_value_t = 50)]
         frames: usize,
     },
+    /// Live over DDS with /clock: the Leo's topics out, /cmd_vel (plain Twist) in, so
+    /// collision_gate, the navigator, RViz or Foxglove connect as they would to the robot.
+    ///
+    /// Peers run with use_sim_time:=true. Ends on SIGINT/SIGTERM or after --duration; then
+    /// prints the summary {"sim_time_s","pose":[x,y,yaw],"collisions","distance_m",...} (and
+    /// writes it to --summary-json) and exits 0. Like the Leo's base driver, the simulated base
+    /// has NO /cmd_vel timeout by default: the last command stays in force until another one
+    /// arrives (DESIGN.md §1; collision_gate republishes at 20 Hz and zeroes on shutdown).
+    Run {
+        /// World YAML.
+        #[arg(long)]
+        world: PathBuf,
+        /// World variant (0 = the world as written) and sensor noise seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Start pose in map, `X,Y,YAW` (m, m, rad); default: the first room's centroid, yaw 0.
+        #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+        start: Option<[f64; 3]>,
+        /// Real-time factor: simulated seconds per wall second.
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Camera rate (colour, aligned depth, camera_info), Hz; 0 = no camera.
+        #[arg(long, default_value_t = 5.0)]
+        camera_hz: f64,
+        /// Stop cleanly after this many simulated seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Write the end-of-run summary (JSON) here.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+        /// Zero the base when no /cmd_vel arrived for this many simulated seconds. Default:
+        /// none, as on the real Leo base.
+        #[arg(long)]
+        cmd_vel_timeout: Option<f64>,
+        /// ROS 2 arguments: `--ros-args [-r from:=to] [-p key:=value] [--params-file P]
+        /// [--log-level L]` (ROS_DOMAIN_ID is read from the environment).
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "--ros-args ..."
+        )]
+        ros_args: Vec<String>,
+    },
     /// Generate train and held-out (val_unseen) episode files.
     Episodes {
         /// World YAML.
@@ -104,14 +149,18 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
-        .init();
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    // `sim run` logs through ste-node (stderr and /rosout, `--log-level`); it installs its own.
+    if !matches!(cli.cmd, Cmd::Run { .. }) {
+        tracing_subscriber::fmt()
+            .with_writer(std::io::stderr)
+            .with_env_filter(
+                tracing_subscriber::EnvFilter::try_from_default_env()
+                    .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+            )
+            .init();
+    }
+    match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("sim: error: {e:#}");
@@ -263,6 +312,49 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!("(checksum {sum})");
             Ok(())
         }
+        Cmd::Run {
+            world,
+            seed,
+            start,
+            rate,
+            camera_hz,
+            duration,
+            summary_json,
+            cmd_vel_timeout,
+            ros_args,
+        } => {
+            let args = ste_node::RosArgs::parse(ros_args).context("parsing --ros-args")?;
+            init_live_tracing(args.log_level);
+            if let Some(unexpected) = args.program.first() {
+                bail!("unexpected argument `{unexpected}` (ROS arguments follow `--ros-args`)");
+            }
+            let w = World::load(&world)?;
+            let start = match start {
+                Some(p) => p,
+                None => {
+                    let r = w.rooms.first().context("the world has no rooms")?;
+                    let c = r.centroid();
+                    [c[0], c[1], 0.0]
+                }
+            };
+            let cfg = sim::live::LiveConfig {
+                start,
+                seed,
+                rate,
+                camera_hz,
+                duration_s: duration,
+                cmd_vel_timeout_s: cmd_vel_timeout,
+                ..Default::default()
+            };
+            let summary = sim::live::run(&w, cfg, args)?;
+            if let Some(p) = &summary_json {
+                std::fs::write(p, format!("{summary}\n"))
+                    .with_context(|| format!("writing {}", p.display()))?;
+            }
+            // the summary is also on stdout; a closed stdout (the caller gone) is not an error
+            let _ = writeln!(std::io::stdout(), "{summary}");
+            Ok(())
+        }
         Cmd::Episodes {
             world,
             out,
@@ -281,6 +373,42 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+/// ste-node's logging (stderr and `/rosout`, `RUST_LOG` or `--log-level`), with RustDDS's
+/// writer silenced on stderr: a reliable 640×480 image writer with a slow reader logs an ERROR
+/// for every fragment a reader asks for after the frame left the writer's history (thousands a
+/// minute, rustdds 0.15 `handle_repair_frags_send_worker`), and nothing of it is actionable.
+fn init_live_tracing(level: Option<ste_node::args::LogLevel>) {
+    use tracing_subscriber::Layer;
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    let quiet = match "rustdds::rtps::writer=off".parse() {
+        Ok(d) => ste_node::logging::filter(level).add_directive(d),
+        Err(_) => ste_node::logging::filter(level),
+    };
+    let _ = tracing_subscriber::registry()
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_filter(quiet),
+        )
+        .with(ste_node::logging::RosoutLayer.with_filter(ste_node::logging::filter(level)))
+        .try_init();
+}
+
+/// `X,Y,YAW` (m, m, rad).
+fn parse_pose(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("`{p}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok([x, y, yaw]),
+        _ => Err(format!(
+            "expected X,Y,YAW (three finite numbers), got `{s}`"
+        )),
     }
 }
 
