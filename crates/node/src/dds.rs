@@ -271,7 +271,7 @@ pub struct RosNode {
     sim_time: Arc<AtomicI64>,
     use_sim_time: Arc<AtomicBool>,
     servers: Option<ParamServers>,
-    clock: Option<Subscription<Clock>>,
+    clock: Option<Arc<Subscription<Clock>>>,
     rosout: Option<Publisher<Log>>,
     param_changes: (ChangeTx, async_channel::Receiver<(String, ParamValue)>),
     validator: SharedValidator,
@@ -406,7 +406,9 @@ impl RosNode {
             stop: None,
         };
         me.servers = Some(me.create_param_servers()?);
-        me.clock = Some(me.subscription_qos::<Clock>("/clock", QosPreset::SensorData.qos())?);
+        me.clock = Some(Arc::new(
+            me.subscription_qos::<Clock>("/clock", QosPreset::SensorData.qos())?,
+        ));
         let rosout_qos = Qos {
             reliable: true,
             transient_local: true,
@@ -510,6 +512,22 @@ impl RosNode {
         self.use_sim_time
             .load(Ordering::Relaxed)
             .then(|| self.sim_time.clone())
+    }
+    /// Under `use_sim_time`: a function that takes every `/clock` sample already received and
+    /// stores the newest, for a driver to call before it reads the clock for an input. The
+    /// background thread applies `/clock` too, but it may not have woken yet when an input that
+    /// arrived after a `/clock` sample is handled (a player publishing each message's time just
+    /// before it, `bag play --clock-topics-all`, would see the input handled at the previous time).
+    pub fn sim_clock_sync(&self) -> Option<impl Fn() + Send + 'static> {
+        let sub = self.clock.clone()?;
+        let sim = self.sim_time.clone();
+        self.use_sim_time
+            .load(Ordering::Relaxed)
+            .then_some(move || {
+                while let Some(m) = sub.try_take() {
+                    sim.store(time_ns(&m.clock), Ordering::Relaxed);
+                }
+            })
     }
     /// A clock closure for drivers and the tracing bridge.
     pub fn clock(&self) -> impl Fn() -> i64 + Send + Sync + 'static {
@@ -634,7 +652,7 @@ impl RosNode {
         let Some(servers) = self.servers.take() else {
             return Ok(());
         };
-        let clock = self.clock.take();
+        let clock = self.clock.clone();
         let rosout = self.rosout.take();
         let (stop_tx, stop_rx) = async_channel::bounded::<()>(1);
         let (log_tx, log_rx) = async_channel::bounded::<Log>(1000);
@@ -696,7 +714,7 @@ impl Drop for RosNode {
 struct BgTask {
     spinner: ros2_client::Spinner,
     servers: ParamServers,
-    clock: Option<Subscription<Clock>>,
+    clock: Option<Arc<Subscription<Clock>>>,
     rosout: Option<Publisher<Log>>,
     log_rx: async_channel::Receiver<Log>,
     stop_rx: async_channel::Receiver<()>,
@@ -868,7 +886,7 @@ async fn background(t: BgTask) {
 
 struct BgTask2 {
     servers: ParamServers,
-    clock: Option<Subscription<Clock>>,
+    clock: Option<Arc<Subscription<Clock>>>,
     rosout: Option<Publisher<Log>>,
     log_rx: async_channel::Receiver<Log>,
     stop_rx: async_channel::Receiver<()>,

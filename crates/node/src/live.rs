@@ -155,6 +155,9 @@ pub fn run<N: NodeCodec>(args: RosArgs) -> anyhow::Result<()> {
         }
     }
     let sim = node.sim_clock();
+    if let Some(sync) = node.sim_clock_sync() {
+        driver.sim_clock_sync(sync);
+    }
     for t in wiring.timers {
         match &sim {
             Some(s) => driver.sim_timer(t.period, s.clone(), t.make),

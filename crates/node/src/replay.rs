@@ -1,7 +1,9 @@
 //! The replay transport: runs any [`NodeCodec`] in-process over a bag (MCAP or sqlite3, via
 //! `ste-rosbag`), as fast as the CPU allows. `now` is each message's log time; each timer's
-//! ticks are synthesised every period from the first message on, before any message at or after
-//! their time (ties: timers in declaration order, before the message); the shutdown input follows
+//! ticks are synthesised every period from the first message on, before any message after their
+//! time (ties between timers: declaration order). A tick due at a message's very log time comes
+//! after it, as live: a player publishes `/clock` up to the message's time and then the message,
+//! so the live node handles the message before its clock reaches the tick. The shutdown input follows
 //! the last message. The input topics (as recorded), the outputs and `/diagnostics` are written
 //! to an MCAP bag. Same bag, parameters and code: the same output bytes.
 
@@ -281,14 +283,14 @@ pub fn replay<N: NodeCodec>(
         let t = i64::try_from(msg.log_time_ns).unwrap_or(i64::MAX);
         first.get_or_insert(t);
         last = t;
-        // due ticks, in time order (ties: declaration order)
+        // ticks due before the message, in time order (ties: declaration order)
         loop {
             let due = next
                 .iter_mut()
                 .zip(&timers)
                 .enumerate()
                 .map(|(i, (n, (p, _)))| (*n.get_or_insert(t + p), i))
-                .filter(|(d, _)| *d <= t)
+                .filter(|(d, _)| *d < t)
                 .min();
             let Some((d, i)) = due else { break };
             let out = core.handle(Time(d), (timers[i].1)());

@@ -144,6 +144,11 @@ pub struct PlayArgs {
     /// Publish /clock (rosgraph_msgs/Clock) with the bag's time at HZ (default 40).
     #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40")]
     pub clock: Option<f64>,
+    /// Also publish /clock with a message's log time immediately before each message (as
+    /// rosbag2's `--clock-topics-all`): a node under `use_sim_time` then handles each message at
+    /// its bag time, as a replay does. Publishes /clock even without `--clock`.
+    #[arg(long)]
+    pub clock_topics_all: bool,
     /// YAML file of per-topic QoS for the publishers, replacing the recorded offers.
     #[arg(long, value_name = "FILE")]
     pub qos_profile_overrides_path: Option<PathBuf>,

@@ -9,7 +9,8 @@
 //!   write call; the summary reports its p50/p99/max.
 //! - A reader thread fills a bounded queue (`--read-ahead-queue-size`) from the bag.
 //! - `--clock HZ` publishes `/clock` (`rosgraph_msgs/msg/Clock`, best effort like rclcpp's
-//!   ClockQoS) with the bag time, between messages at that rate.
+//!   ClockQoS) with the bag time, between messages at that rate; `--clock-topics-all` also
+//!   publishes each message's log time on `/clock` just before the message (rosbag2's option).
 //! - Space on a terminal pauses and resumes (`--disable-keyboard-controls` turns it off);
 //!   Ctrl-C / SIGTERM stops.
 
@@ -233,7 +234,7 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
         );
         writers.insert(t.name.clone(), Played { writer, name });
     }
-    let clock = match a.clock {
+    let clock = match a.clock.or(a.clock_topics_all.then_some(0.0)) {
         Some(_) => {
             let q = QosProfile {
                 history: "keep_last".into(),
@@ -322,7 +323,11 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
                         let played_for = Instant::now()
                             .saturating_duration_since(start + paused_total)
                             .as_secs_f64();
-                        let bag_ns = t0 + (played_for * a.rate * 1e9) as u64;
+                        let mut bag_ns = t0 + (played_for * a.rate * 1e9) as u64;
+                        if a.clock_topics_all {
+                            // never past the next message's time: /clock stays monotonic
+                            bag_ns = bag_ns.min(m.log_time_ns);
+                        }
                         if let Err(e) = c.write(RawCdr(clock_cdr(bag_ns)), None) {
                             tracing::warn!(error = ?e, "publishing /clock failed");
                         }
@@ -344,6 +349,12 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
             let Some(p) = writers.get(m.topic.as_ref()) else {
                 continue;
             };
+            if a.clock_topics_all
+                && let Some(c) = &clock
+                && let Err(e) = c.write(RawCdr(clock_cdr(m.log_time_ns)), None)
+            {
+                tracing::warn!(error = ?e, "publishing /clock failed");
+            }
             let sent = Instant::now();
             if let Err(e) = p.writer.write(
                 RawCdr(m.data),
