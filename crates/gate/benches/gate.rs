@@ -20,37 +20,40 @@ use ste_gate::{
 #[derive(Clone, Copy)]
 struct Disc(f64, f64, f64);
 
-/// A 4 m × 3 m room (walls as big discs' tangents are awkward; use segments) plus discs, ray-cast
-/// from the Leo's laser.
+/// A 4 m × 3 m room (walls x = -1, x = 3, y = ±1.5) plus discs, ray-cast from the Leo's laser.
 fn room_scan(n: usize, discs: &[Disc]) -> Scan {
-    let laser = (0.285, -0.002);
+    scan_at(n, discs, Pose2::IDENTITY)
+}
+
+/// [`room_scan`] with the robot at `robot`: the room and the discs are fixed in the odometry
+/// frame (given in the start pose's base frame), the laser moves with the robot.
+fn scan_at(n: usize, discs: &[Disc], robot: Pose2) -> Scan {
+    let laser = robot.compose(&Pose2::new(0.285, -0.002, 0.0));
     let (amin, amax) = (-106f64.to_radians(), 106f64.to_radians());
     let inc = (amax - amin) / (n as f64 - 1.0);
-    let walls = [(-1.0, 3.0), (-1.5, 1.5)]; // x range, y range of the room, base frame
     let ranges = (0..n)
         .map(|i| {
-            let a = amin + i as f64 * inc;
+            let a = laser.yaw + amin + i as f64 * inc;
             let (dx, dy) = (a.cos(), a.sin());
             let mut best = f64::INFINITY;
-            // Room walls: x = 3, y = ±1.5, x = -1.
-            for (wall_x, dir) in [(walls[0].1, dx), (walls[0].0, dx)] {
-                if dir.abs() > 1e-12 {
-                    let t = (wall_x - laser.0) / dir;
+            for wall_x in [3.0, -1.0] {
+                if dx.abs() > 1e-12 {
+                    let t = (wall_x - laser.x) / dx;
                     if t > 0.0 {
                         best = best.min(t);
                     }
                 }
             }
-            for wall_y in [walls[1].0, walls[1].1] {
+            for wall_y in [-1.5, 1.5] {
                 if dy.abs() > 1e-12 {
-                    let t = (wall_y - laser.1) / dy;
+                    let t = (wall_y - laser.y) / dy;
                     if t > 0.0 {
                         best = best.min(t);
                     }
                 }
             }
             for d in discs {
-                let (fx, fy) = (laser.0 - d.0, laser.1 - d.1);
+                let (fx, fy) = (laser.x - d.0, laser.y - d.1);
                 let b = fx * dx + fy * dy;
                 let c = fx * fx + fy * fy - d.2 * d.2;
                 let disc = b * b - c;
@@ -119,20 +122,125 @@ fn scene_discs() -> Vec<Disc> {
     ]
 }
 
+/// Poses of the drive the timed rows replay: 40 odometry poses (2 s at 20 Hz) forward along the
+/// room with a small sway and yaw, then again from the start.
+const DRIVE: usize = 40;
+
+fn drive_pose(k: usize) -> Pose2 {
+    let k = k as f64;
+    Pose2::new(0.01 * k, 0.03 * (0.3 * k).sin(), 0.15 * (0.2 * k).sin())
+}
+
+/// Commands for the timed rows: forward speeds and turns the Leo's limits allow, a fixed LCG.
+fn commands() -> Vec<Velocity> {
+    let mut lcg: u64 = 0x2545_f491_4f6c_dd1d;
+    (0..64)
+        .map(|_| {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let a = (lcg >> 11) as f64 / (1u64 << 53) as f64;
+            let b = ((lcg >> 3) & 0xff) as f64 / 255.0;
+            Velocity::new(0.03 + 0.23 * a, 0.8 * (b - 0.5))
+        })
+        .collect()
+}
+
+/// Decisions by action and reason, and how many were fault paths.
+#[derive(Default)]
+struct Tally {
+    by: std::collections::BTreeMap<(String, &'static str), u64>,
+    faults: u64,
+}
+
+impl Tally {
+    fn add(&mut self, out: &ste_gate::GateOutputs) {
+        let s = out.state.as_ref().expect("every input here is decided");
+        if s.reason.is_fault() {
+            self.faults += 1;
+        }
+        *self
+            .by
+            .entry((format!("{:?}", s.action), s.reason.as_str()))
+            .or_default() += 1;
+    }
+
+    /// Panics when a timed decision was a fault (stale scan, stale or invalid command, ...):
+    /// the row would time the short fail-safe path, not the decision.
+    fn check(&self, row: &str) {
+        let total: u64 = self.by.values().sum();
+        println!("{row}: {total} timed decisions: {:?}", self.by);
+        assert_eq!(
+            self.faults, 0,
+            "{row}: {} of {total} timed decisions were faults: {:?}",
+            self.faults, self.by
+        );
+    }
+}
+
+/// The input stream of the timed rows, 20 Hz: odometry every step (the robot moves), a scan of
+/// the scene from the new pose every other step (10 Hz), a fresh command every step.
+struct Drive {
+    scans: Vec<Scan>,
+    cmds: Vec<Velocity>,
+    step: usize,
+    now: i64,
+}
+
+impl Drive {
+    fn new(n: usize) -> Self {
+        Drive {
+            scans: (0..DRIVE)
+                .map(|k| scan_at(n, &scene_discs(), drive_pose(k)))
+                .collect(),
+            cmds: commands(),
+            step: 0,
+            now: 0,
+        }
+    }
+
+    /// Advance one step (50 ms): odometry at `now - 20 ms`, then (`with_scan`) the scan at
+    /// `now - 10 ms`. Returns `now` and the step's command.
+    fn advance(&mut self, gate: &mut CollisionGate, with_scan: bool) -> (Time, GateInput) {
+        self.step += 1;
+        self.now += 50_000_000;
+        let k = self.step % DRIVE;
+        gate.handle(
+            Time(self.now - 20_000_000),
+            GateInput::Odometry(drive_pose(k)),
+        );
+        if with_scan {
+            let mut s = self.scans[k].clone();
+            s.stamp = Time(self.now - 10_000_000);
+            gate.handle(s.stamp, GateInput::Scan(s));
+        }
+        let cmd = GateInput::Command {
+            source: CommandSource::CmdVelIn,
+            velocity: self.cmds[self.step % self.cmds.len()],
+        };
+        (Time(self.now), cmd)
+    }
+
+    /// The next scan (from the pose of the current step), stamped `now`.
+    fn scan(&self) -> GateInput {
+        let mut s = self.scans[self.step % DRIVE].clone();
+        s.stamp = Time(self.now);
+        GateInput::Scan(s)
+    }
+}
+
+// A benchmark times with the monotonic clock (the cores under test never read it).
+#[allow(clippy::disallowed_methods)]
+fn timed(f: impl FnOnce()) -> std::time::Duration {
+    let t0 = std::time::Instant::now();
+    f();
+    t0.elapsed()
+}
+
 fn bench(c: &mut Criterion) {
     for n in [720usize, 1080] {
         let scan = room_scan(n, &scene_discs());
         let mut g = c.benchmark_group(format!("gate_{n}_beams"));
-        let mut gate = gate_with_scan(&scan);
-        let mut now = 0i64;
-        // Scan in: grid update + decision for the active command (what one scan costs).
-        gate.handle(
-            Time(0),
-            GateInput::Command {
-                source: CommandSource::CmdVelIn,
-                velocity: Velocity::new(0.2, 0.2),
-            },
-        );
         // Grid update alone (ray tracing + marking), same scan, same laser pose as the gate uses.
         let p = GateParams::default();
         let mut grid = LocalGrid::new(GridConfig {
@@ -142,31 +250,54 @@ fn bench(c: &mut Criterion) {
             block_below_range_min: p.block_below_range_min,
         });
         let laser = Pose2::new(p.laser_translation[0], p.laser_translation[1], p.laser_yaw);
+        let mut now = 0i64;
         g.bench_function("grid_update", |b| {
             b.iter(|| {
                 now += 1_000_000;
                 black_box(grid.update(black_box(&scan), &laser, Vec2::default(), Time(now)))
             })
         });
+        // Scan in: grid update + decision for the active command (what one scan costs). Timed:
+        // `handle(Scan)` only; untimed before it: odometry (the robot moved) and a fresh command.
+        let mut gate = gate_with_scan(&scan);
+        let mut drive = Drive::new(n);
+        let mut tally = Tally::default();
         g.bench_function("scan_update_and_decision", |b| {
-            b.iter(|| {
-                now += 1_000_000;
-                black_box(gate.handle(Time(now), GateInput::Scan(scan.clone())))
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    let (at, cmd) = drive.advance(&mut gate, false);
+                    gate.handle(Time(at.0 - 5_000_000), cmd);
+                    let input = drive.scan();
+                    let mut out = None;
+                    total += timed(|| out = Some(gate.handle(at, input)));
+                    tally.add(&out.expect("handled"));
+                }
+                total
             })
         });
+        tally.check(&format!("gate_{n}_beams/scan_update_and_decision"));
+        // Command in: the decision of a fresh command (limits, zones, acceleration, exact braking
+        // check, nearest obstacle, state) after odometry moved the robot (the occupied cells are
+        // moved into the new base frame first) and, every other command, a new scan. Timed:
+        // `handle(Command)` only.
+        let mut gate = gate_with_scan(&scan);
+        let mut drive = Drive::new(n);
+        let mut tally = Tally::default();
         g.bench_function("command_decision", |b| {
-            b.iter(|| {
-                now += 1_000_000;
-                black_box(gate.handle(
-                    Time(now),
-                    GateInput::Command {
-                        source: CommandSource::CmdVelIn,
-                        velocity: Velocity::new(0.2, 0.2),
-                    },
-                ))
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for i in 0..iters {
+                    let (at, cmd) = drive.advance(&mut gate, i % 2 == 0);
+                    let mut out = None;
+                    total += timed(|| out = Some(gate.handle(at, cmd)));
+                    tally.add(&out.expect("handled"));
+                }
+                total
             })
         });
-        let pts = gate.obstacles(Time(now)).to_vec();
+        tally.check(&format!("gate_{n}_beams/command_decision"));
+        let pts = gate.obstacles(Time(drive.now)).to_vec();
         let fp = gate.footprint().clone();
         let model = *gate.brake_model();
         let vel = Velocity::new(0.2, 0.2);
