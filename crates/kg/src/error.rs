@@ -104,6 +104,24 @@ pub enum KgError {
         /// What is wrong.
         reason: String,
     },
+    /// A tour's rooms file (`ROOMS.yaml`) is invalid.
+    #[error("{path}: {reason}")]
+    Rooms {
+        /// The rooms file.
+        path: PathBuf,
+        /// What is wrong (names the room, object or field).
+        reason: String,
+    },
+    /// The graph's video features come from another view encoder than the one running.
+    #[error(
+        "the KG's video features were made by view encoder `{graph}` (metadata `video_encoder`), but the running view encoder is `{running}`: fine retrieval would compare features of two different models; rebuild the graph with `kg build --from-bag ... --encoder {running}` or run the `{graph}` encoder"
+    )]
+    VideoEncoderMismatch {
+        /// The graph's `video_encoder` metadata (`(none recorded)` when absent).
+        graph: String,
+        /// The running encoder's name.
+        running: String,
+    },
     /// Bad parameters (builder, generator, retrieval).
     #[error("invalid parameter `{name}`: {reason}")]
     Param {

@@ -12,6 +12,9 @@
 //! * [`KgData`] + [`write_kg`]: an owned graph and its writer (optionally with an IVF index).
 //! * [`build`]: event records (JSONL) + `.npy`/safetensors features -> [`KgData`].
 //! * [`segment`]: the paper's frame-labelling / entropy-representative clip segmentation.
+//! * [`tour`]: a graph from the robot's own tour (frames with poses and view features +
+//!   `ROOMS.yaml` -> Scene/Event nodes), the paper's III-B with the view encoder standing in
+//!   for CLIP; [`Kg::check_video_encoder`] refuses a graph made by another view encoder.
 //! * [`synth`]: a seeded synthetic graph at the paper's scale (86.4k nodes, 83.4k edges).
 //! * [`retrieval`]: [`coarse`] (top-K by cosine + bounded BFS -> [`Subgraph`]), [`fine`]
 //!   (view -> top-n -> successors -> tail), [`augment`] (`I <EVENT> T1 T2 <SCENE> T3`).
@@ -51,6 +54,7 @@ pub mod retrieval;
 pub mod rng;
 pub mod segment;
 pub mod synth;
+pub mod tour;
 
 pub use error::{KgError, Result};
 pub use format::{

@@ -754,3 +754,30 @@ fn fine_into_reuses_its_buffers_and_matches_brute_force() {
         assert!(Subgraph::new(&kg, vec![], vec![400]).is_err());
     }
 }
+
+#[test]
+fn check_video_encoder_refuses_another_encoder_naming_both() {
+    let mut d = small(20, 2);
+    d.meta
+        .insert("video_encoder".into(), "efficientnet-lite0".into());
+    let kg = Kg::from_bytes(&serialize_kg(&d, &WriteOptions::default()).unwrap()).unwrap();
+    assert_eq!(kg.video_encoder(), Some("efficientnet-lite0"));
+    kg.check_video_encoder("efficientnet-lite0").unwrap();
+    let e = kg.check_video_encoder("dinov2-small").unwrap_err();
+    assert!(matches!(e, KgError::VideoEncoderMismatch { .. }));
+    let m = e.to_string();
+    assert!(
+        m.contains("`efficientnet-lite0`") && m.contains("`dinov2-small`"),
+        "{m}"
+    );
+    d.meta.remove("video_encoder");
+    let kg = Kg::from_bytes(&serialize_kg(&d, &WriteOptions::default()).unwrap()).unwrap();
+    let m = kg
+        .check_video_encoder("dinov2-small")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("(none recorded)") && m.contains("dinov2-small"),
+        "{m}"
+    );
+}

@@ -1,5 +1,9 @@
 //! `kg`: build, inspect, verify, query and benchmark YE-KG files (see `ste-kg`).
 //!
+//! `kg build --from-bag TOUR.mcap --rooms ROOMS.yaml --out office.kg` builds a graph from the
+//! robot's own recorded tour (`from_bag`, `ste_kg::tour`; crates/kg/FORMAT.md "Graphs from the
+//! robot's own tour"); `kg embed-image IMAGE... --json` prints view-encoder features.
+//!
 //! `kg query "find the sink"` runs on the bundled demo KG (`data/demo_kg/demo.kg`) unless
 //! `--kg FILE` (or env `STE_KG`) names another; it encodes the instruction with
 //! all-MiniLM-L6-v2 (`ste-infer`, model fetched by `scripts/fetch_models.sh`) and searches with
@@ -7,6 +11,8 @@
 //! exact scan; `--exact` forces the exact scan, `--nprobe N` sets the probes).
 
 mod bench;
+#[cfg(feature = "encoder")]
+mod from_bag;
 
 /// `println!` that returns the write error instead of panicking, so `kg info | head` ends
 /// quietly when the reader closes the pipe (see `main`).
@@ -35,7 +41,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Build a KG from event records + features, or a synthetic one with --synthetic.
+    /// Build a KG from event records + features, from a recorded tour with --from-bag, or a
+    /// synthetic one with --synthetic.
     Build(BuildArgs),
     /// Generate the synthetic full-scale KG (same as `build --synthetic`).
     Synth(SynthArgs),
@@ -47,6 +54,24 @@ enum Cmd {
     Query(QueryArgs),
     /// Benchmark loading and retrieval (release build, pin to one core with taskset).
     Bench(bench::BenchArgs),
+    /// Encode PNG/JPEG images with the view encoder (the KG's video features).
+    EmbedImage(EmbedImageArgs),
+}
+
+#[derive(Args)]
+struct EmbedImageArgs {
+    /// PNG or JPEG files.
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
+    /// One JSON line per image: {"path", "encoder", "dim", "embedding"} (unit-normalised).
+    #[arg(long)]
+    json: bool,
+    /// View encoder: efficientnet-lite0 (default) or dinov2-small.
+    #[arg(long, default_value = "efficientnet-lite0")]
+    encoder: String,
+    /// Directory holding the encoder's model.onnx (default: <repo>/.cache/models/<encoder>).
+    #[arg(long)]
+    view_model_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Clone)]
@@ -90,8 +115,43 @@ struct BuildArgs {
     #[arg(long)]
     synthetic: bool,
     /// Event records (JSONL).
-    #[arg(long, required_unless_present = "synthetic")]
+    #[arg(long, required_unless_present_any = ["synthetic", "from_bag"])]
     records: Option<PathBuf>,
+    /// A recorded tour (MCAP, .db3 or a rosbag2 directory): colour images + TF/odometry.
+    #[arg(long, conflicts_with_all = ["records", "synthetic"], requires = "rooms")]
+    from_bag: Option<PathBuf>,
+    /// With --from-bag: ROOMS.yaml (room polygons or time spans, optional named objects;
+    /// a sim world file also works).
+    #[arg(long)]
+    rooms: Option<PathBuf>,
+    /// With --from-bag: view encoder, efficientnet-lite0 (default) or dinov2-small.
+    #[arg(long, default_value = "efficientnet-lite0")]
+    encoder: String,
+    /// With --from-bag: directory holding the view encoder's model.onnx.
+    #[arg(long)]
+    view_model_dir: Option<PathBuf>,
+    /// With --from-bag: colour image topic (default: the Image/CompressedImage topic without
+    /// `depth` in its name, preferring `color`).
+    #[arg(long)]
+    camera_topic: Option<String>,
+    /// With --from-bag: frames per second taken from the camera (0 = every frame).
+    #[arg(long, default_value_t = 2.0)]
+    sample_hz: f64,
+    /// With --from-bag: horizontal field of view, degrees (default: from camera_info).
+    #[arg(long)]
+    hfov_deg: Option<f64>,
+    /// With --from-bag: cosine distance to a Scene's first frame that starts a new Scene.
+    #[arg(long, default_value_t = ste_kg::tour::TourParams::default().scene_change)]
+    scene_change: f32,
+    /// With --from-bag: longest Scene, seconds.
+    #[arg(long, default_value_t = ste_kg::tour::TourParams::default().max_scene_s)]
+    max_scene_s: f64,
+    /// With --from-bag: frames per view-encoder forward pass (tract runs single views fastest).
+    #[arg(long, default_value_t = 1)]
+    batch: usize,
+    /// With --from-bag: objects at most this far (m) in front of the camera are named.
+    #[arg(long, default_value_t = ste_kg::tour::TourParams::default().object_range_m)]
+    object_range: f64,
     /// Output file.
     #[arg(long, short)]
     out: PathBuf,
@@ -304,6 +364,43 @@ fn synth(a: &SynthArgs) -> Result<()> {
 }
 
 fn build_cmd(a: &BuildArgs) -> Result<()> {
+    if let Some(bag) = &a.from_bag {
+        #[cfg(feature = "encoder")]
+        {
+            let Some(rooms) = &a.rooms else {
+                bail!("--from-bag needs --rooms ROOMS.yaml")
+            };
+            let encoder: ste_infer::ViewModel = a.encoder.parse().map_err(anyhow::Error::msg)?;
+            if !(a.sample_hz >= 0.0 && a.sample_hz.is_finite()) {
+                bail!("--sample-hz must be >= 0");
+            }
+            let d = ste_kg::tour::TourParams::default();
+            return from_bag::build_from_bag(&from_bag::FromBag {
+                bag: bag.clone(),
+                rooms: rooms.clone(),
+                out: a.out.clone(),
+                encoder,
+                view_model_dir: a.view_model_dir.clone(),
+                text_encoder_dir: a.encoder_dir.clone(),
+                camera_topic: a.camera_topic.clone(),
+                sample_hz: a.sample_hz,
+                hfov_deg: a.hfov_deg,
+                params: ste_kg::tour::TourParams {
+                    scene_change: a.scene_change,
+                    max_scene_s: a.max_scene_s,
+                    object_range_m: a.object_range,
+                    ..d
+                },
+                f32: a.f32,
+                batch: a.batch,
+            });
+        }
+        #[cfg(not(feature = "encoder"))]
+        {
+            let _ = bag;
+            bail!("this kg was built without the `encoder` feature: no view encoder for --from-bag")
+        }
+    }
     if a.synthetic {
         return synth(&SynthArgs {
             out: a.out.clone(),
@@ -544,6 +641,63 @@ fn query(a: &QueryArgs) -> Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "encoder")]
+fn embed_image(a: &EmbedImageArgs) -> Result<()> {
+    let model: ste_infer::ViewModel = a.encoder.parse().map_err(anyhow::Error::msg)?;
+    let dir = a
+        .view_model_dir
+        .clone()
+        .unwrap_or_else(|| model.default_dir());
+    let enc = ste_infer::ViewEncoder::load_with(
+        &dir,
+        &ste_infer::ViewEncoderOptions {
+            model,
+            ..Default::default()
+        },
+    )
+    .with_context(|| {
+        format!(
+            "loading view encoder {model} from {} (run scripts/fetch_models.sh)",
+            dir.display()
+        )
+    })?;
+    for p in &a.images {
+        let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+        let img = ste_vision::decode_encoded_rgb8(&bytes)
+            .with_context(|| format!("{}: not a decodable PNG or JPEG image", p.display()))?;
+        let v = enc
+            .encode(img.width as usize, img.height as usize, &img.data)
+            .with_context(|| format!("encoding {}", p.display()))?;
+        if a.json {
+            let line = serde_json::json!({
+                "path": p.display().to_string(),
+                "encoder": enc.name(),
+                "dim": v.len(),
+                "embedding": v,
+            });
+            println!("{line}");
+        } else {
+            let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+            let head: Vec<String> = v.iter().take(4).map(|x| format!("{x:.4}")).collect();
+            println!(
+                "{}  {}x{}  {} {}-d  norm {norm:.4}  [{}, ...]",
+                p.display(),
+                img.width,
+                img.height,
+                enc.name(),
+                v.len(),
+                head.join(", ")
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "encoder"))]
+fn embed_image(_: &EmbedImageArgs) -> Result<()> {
+    bail!("this kg was built without the `encoder` feature: no view encoder")
+}
+
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match &cli.cmd {
@@ -563,6 +717,7 @@ fn run() -> Result<()> {
         }
         Cmd::Query(a) => query(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::EmbedImage(a) => embed_image(a),
     }
 }
 

@@ -669,6 +669,24 @@ impl Kg {
     pub fn is_synthetic(&self) -> bool {
         self.meta.get("synthetic").is_some_and(|v| v != "false")
     }
+    /// The `video_encoder` metadata: the view encoder that made the video features.
+    pub fn video_encoder(&self) -> Option<&str> {
+        self.meta.get("video_encoder").map(String::as_str)
+    }
+    /// Refuses the graph unless its video features were made by the view encoder named `running`
+    /// (the running encoder's name, e.g. `efficientnet-lite0`): fine retrieval compares the
+    /// current view's feature with the graph's, which is meaningless across models. The error
+    /// ([`KgError::VideoEncoderMismatch`]) names both; a graph without `video_encoder` metadata
+    /// is refused as `(none recorded)`.
+    pub fn check_video_encoder(&self, running: &str) -> Result<()> {
+        match self.video_encoder() {
+            Some(g) if g == running => Ok(()),
+            other => Err(KgError::VideoEncoderMismatch {
+                graph: other.unwrap_or("(none recorded)").to_owned(),
+                running: running.to_owned(),
+            }),
+        }
+    }
     /// Size of the mapped file in bytes.
     pub fn file_len(&self) -> usize {
         self.buf.bytes().len()
