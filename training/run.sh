@@ -9,7 +9,7 @@ OUT=training/out/seed$SEED
 EPISODES="${EPISODES:-40}"
 EPOCHS="${EPOCHS:-30}"
 mkdir -p "$OUT"
-cargo build --release -p ste-policy --features sim-data --bin policy-data
+cargo build --release -p sim --bin policy-data
 DATA=target/release/policy-data
 export PYTHONPATH=training
 

@@ -1,8 +1,8 @@
-"""Imitation of the simulator's shortest-path expert on data written by `policy-data` (crates/policy).
+"""Imitation of the simulator's shortest-path expert on data written by `policy-data` (nodes/sim).
 
     training/.venv/bin/python -m ste_policy.train --data DIR [--data DIR ...] --variant full --seed 0 --out OUT
 
-A data directory holds one sample per decision (see crates/policy/src/bin/policy_data.rs): the panorama's
+A data directory holds one sample per decision (see nodes/sim/src/bin/policy_data.rs): the panorama's
 view features and headings, the fine-retrieved video features F_n and mask, the candidates, the index of the
 expert's choice (C = STOP), and two instruction ids into texts.npy: the augmented I'_t and the plain I.
 

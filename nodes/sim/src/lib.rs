@@ -16,6 +16,8 @@ pub mod episode;
 pub mod grid;
 pub mod live;
 pub mod metrics;
+#[cfg(feature = "navigator")]
+pub mod navigator_agent;
 pub mod png;
 pub mod record;
 pub mod rng;

@@ -1,7 +1,7 @@
 //! `sim`: the closed-loop office simulator (see `nodes/sim/README.md`).
 //!
 //! ```text
-//! sim eval --world W.yaml --episodes E.jsonl [--json] [--record DIR] [--agent expert|random]
+//! sim eval --world W.yaml --episodes E.jsonl [--json] [--record DIR] [--agent expert|random|navigator]
 //! sim tour --world W.yaml --out tour.mcap [--camera-hz 2]
 //! sim episodes --world W.yaml --out DIR [--train N] [--val N] [--seed S]
 //! sim run --world W.yaml [--seed N] [--start X,Y,YAW] [--rate R] [--camera-hz H] [--duration S]
@@ -33,6 +33,8 @@ enum AgentKind {
     Expert,
     /// Random walk baseline.
     Random,
+    /// The navigator core (retrieval, view encoder, policy), as on the robot.
+    Navigator,
 }
 
 #[derive(Subcommand)]
@@ -63,6 +65,13 @@ enum Cmd {
         /// Only the first N episodes.
         #[arg(long)]
         limit: Option<usize>,
+        /// `--agent navigator`: ROS 2 params file with a `navigator:` block.
+        #[arg(long, default_value = "params/leo.yaml")]
+        params_file: PathBuf,
+        /// `--agent navigator`: a parameter override `name:=value` (repeatable), as `-p` after
+        /// `--ros-args`.
+        #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
+        param: Vec<String>,
     },
     /// A scripted tour through every room, recorded as an MCAP bag (+ ROOMS.yaml beside it).
     Tour {
@@ -180,6 +189,8 @@ fn run(cli: Cli) -> Result<()> {
             max_time,
             camera_hz,
             limit,
+            params_file,
+            param,
         } => {
             let w = World::load(&world)?;
             let mut eps = episode::read_jsonl(&episodes, &w)?;
@@ -203,6 +214,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut agent: Box<dyn Agent> = match agent {
                 AgentKind::Expert => Box::new(Expert::new()),
                 AgentKind::Random => Box::new(RandomWalk::new(7)),
+                AgentKind::Navigator => navigator_agent(&params_file, &param)?,
             };
             let started = wall_now();
             let mut results = Vec::with_capacity(eps.len());
@@ -265,15 +277,16 @@ fn run(cli: Cli) -> Result<()> {
             }
             let t = sim::tour::tour(&w, &out, camera_hz, &rooms)?;
             let rooms_path = out.with_file_name("ROOMS.yaml");
-            std::fs::write(&rooms_path, w.rooms_yaml())
+            std::fs::write(&rooms_path, sim::tour::rooms_yaml(&w))
                 .with_context(|| format!("writing {}", rooms_path.display()))?;
             println!(
-                "wrote {} ({} messages, {} images, {:.1} s, rooms visited: {}) and {}",
+                "wrote {} ({} messages, {} images, {:.1} s, rooms visited: {}; objects: {}) and {}",
                 out.display(),
                 t.messages,
                 t.images,
                 t.sim_time_s,
                 t.visited.join(", "),
+                t.objects_visited.join(", "),
                 rooms_path.display()
             );
             if t.collisions > 0 {
@@ -410,6 +423,32 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
             "expected X,Y,YAW (three finite numbers), got `{s}`"
         )),
     }
+}
+
+/// The navigator core with the parameters of `file` and the `name:=value` overrides.
+#[cfg(feature = "navigator")]
+fn navigator_agent(file: &std::path::Path, overrides: &[String]) -> Result<Box<dyn Agent>> {
+    let mut args = ste_node::RosArgs::default();
+    args.params_files.push(file.to_path_buf());
+    for o in overrides {
+        let Some((k, v)) = o.split_once(":=") else {
+            bail!("-p {o}: expected NAME:=VALUE");
+        };
+        args.params.push((k.to_string(), v.to_string()));
+    }
+    let params = navigator::params::from_ros_args(&args)
+        .with_context(|| format!("navigator parameters from {}", file.display()))?;
+    let core = navigator::setup::navigator(&params).context("navigator start-up")?;
+    Ok(Box::new(sim::navigator_agent::NavigatorAgent::new(
+        core, &params, 5.0,
+    )))
+}
+
+#[cfg(not(feature = "navigator"))]
+fn navigator_agent(_: &std::path::Path, _: &[String]) -> Result<Box<dyn Agent>> {
+    bail!(
+        "this sim was built without the `navigator` feature (cargo build -p sim --features navigator)"
+    )
 }
 
 /// The binary (not a core) times its own runs for the rates it reports.
