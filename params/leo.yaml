@@ -79,10 +79,16 @@ navigator:
     view_encoder: "efficientnet-lite0"  # efficientnet-lite0 | dinov2-small | none; must equal the KG's video_encoder
     view_encoder_dir: ""                # empty: $STE_VIEW_MODEL_DIR/NAME or the model cache of scripts/fetch_models.sh
     baseline_stop_threshold: 0.8        # baseline STOP: cosine of the forward view to a goal seed's video feature (EfficientNet: same place 0.53-0.86, other rooms 0.18-0.45)
+    baseline_stop_any_view: true        # STOP when any panorama view matches the goal; then turn to it and approach
+    baseline_next_weight: 0.25          # candidate score = goal-event cosine + this * next-event cosine
+    panorama_timeout: 45.0              # s: decide with the views so far when turning is blocked (next to a wall)
+    goal_approach_standoff: 0.15        # m: final approach after STOP leaves this gap ahead of the footprint (0: no approach)
+    goal_approach_max_distance: 3.0     # m: longest final approach
     coarse_top_k: 5
     coarse_max_depth: 8
     coarse_max_nodes: 64
     fine_top_n: 3
+    goal_seeds: 2                       # the best goal-room seeds stand for the goal (STOP, final approach)
     augment_events: 2                   # the paper's best mix: 2 events + 1 scene
     augment_scenes: 1
     panorama_mode: "rotate"             # rotate | forward

@@ -1,11 +1,16 @@
 //! The knowledge-guided baseline that needs no training: the paper's tail-node rule made a policy.
 //!
-//! Each candidate is scored by the cosine similarity of the view it was seen in (the panorama view whose
-//! heading is nearest the candidate's) to the successors of the fine-retrieved events, i.e. to what should
-//! come next (the best match counts; with no successor the fine-retrieved events themselves are used).
-//! STOP is chosen when the current (forward) view matches an event of the goal room with a cosine at or
-//! above a threshold. The instruction enters only through retrieval (which events, which goal room), so
-//! [`Policy::uses_instruction`] is false and [`crate::TokenEmbeddings::none`] may be passed.
+//! Each candidate is scored by the view it was seen in (the panorama view whose heading is nearest the
+//! candidate's): its cosine similarity to the goal events, where the causal chain ends (its tail), plus
+//! [`BaselineParams::next_weight`] times its cosine to the successors of the fine-retrieved events, i.e.
+//! to what should come next (with no successor the fine-retrieved events themselves are used). The
+//! recorded tour's order alone leads wherever the tour went next, not necessarily toward the goal, so the
+//! goal weighs most. STOP is chosen when the current view matches a goal event with a cosine at or above
+//! a threshold and at least as well as every other retrieved or predicted event; the current view is the
+//! forward one, or with [`BaselineParams::stop_any_view`] any view of the panorama (the paper's panoramic
+//! observation: the caller then turns to the matching view). The instruction enters only through
+//! retrieval (which events, which goal room), so [`Policy::uses_instruction`] is false and
+//! [`crate::TokenEmbeddings::none`] may be passed.
 
 use crate::error::PolicyError;
 use crate::step::{Policy, Scores, Step, angle_gap, check_step};
@@ -23,6 +28,12 @@ pub struct BaselineParams {
     pub view_dim: usize,
     /// Cosine at or above which the forward view matches a goal-room event and STOP wins.
     pub stop_threshold: f32,
+    /// STOP when any panorama view (not only the forward one) matches the goal.
+    pub stop_any_view: bool,
+    /// Weight of the predicted next events against the goal events in a candidate's score
+    /// (`goal + next_weight * next`): the recorded tour's order leads wherever the tour went next,
+    /// the goal events say where the instruction wants to go.
+    pub next_weight: f32,
 }
 
 /// The tail-node rule as a [`Policy`].
@@ -38,6 +49,12 @@ impl KnowledgeBaseline {
             return Err(PolicyError::input(
                 "stop_threshold",
                 format!("{} is not finite", params.stop_threshold),
+            ));
+        }
+        if !(params.next_weight.is_finite() && params.next_weight >= 0.0) {
+            return Err(PolicyError::input(
+                "next_weight",
+                format!("{} is not a finite weight >= 0", params.next_weight),
             ));
         }
         if params.view_dim == 0 {
@@ -105,13 +122,34 @@ impl Policy for KnowledgeBaseline {
                             .total_cmp(&angle_gap(p.headings[b], c.heading))
                     })
                     .unwrap_or(0);
-                best_match(p.view(seen_in), targets, d).unwrap_or(0.0)
+                let v = p.view(seen_in);
+                let next = best_match(v, targets, d).unwrap_or(0.0);
+                let goal = best_match(v, &k.goal, d).unwrap_or(0.0);
+                goal + self.params.next_weight * next
             })
             .collect();
-        let stop = match p.forward().and_then(|f| best_match(p.view(f), &k.goal, d)) {
-            Some(s) if s >= self.params.stop_threshold => STOP_BONUS + s,
-            Some(s) => s - STOP_BONUS,
-            None => -1.0 - STOP_BONUS,
+        // A view shows the goal when it matches a goal event at or above the threshold and at least
+        // as well as every other retrieved or predicted event: a doorway into the goal room looks
+        // like the goal room, but more like the tour's doorway scenes.
+        let goal_view = |v: usize| -> Option<(f32, bool)> {
+            let g = best_match(p.view(v), &k.goal, d)?;
+            let other = best_match(p.view(v), &k.retrieved, d)
+                .into_iter()
+                .chain(best_match(p.view(v), &k.next, d))
+                .fold(f32::NEG_INFINITY, f32::max);
+            Some((g, g >= self.params.stop_threshold && g >= other))
+        };
+        let views: Vec<(f32, bool)> = if self.params.stop_any_view {
+            (0..p.views()).filter_map(goal_view).collect()
+        } else {
+            p.forward().and_then(goal_view).into_iter().collect()
+        };
+        let shown = views.iter().filter(|v| v.1).map(|v| v.0).max_by(f32::total_cmp);
+        let best = views.iter().map(|v| v.0).max_by(f32::total_cmp);
+        let stop = match (shown, best) {
+            (Some(s), _) => STOP_BONUS + s,
+            (None, Some(s)) => s - STOP_BONUS,
+            (None, None) => -1.0 - STOP_BONUS,
         };
         Ok(Scores { candidates, stop })
     }

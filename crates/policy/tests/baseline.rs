@@ -31,21 +31,63 @@ fn gap64(a: f32, b: f32) -> f64 {
     d.sin().atan2(d.cos()).abs()
 }
 
-/// Every acceptable score of candidate `c` (views within 1e-4 rad of the nearest count as ties).
-fn reference_candidate(p: &Panorama, targets: &[Vec<f32>], c: &Candidate) -> Vec<f64> {
+/// The best cosine of `view` to `rows` (None for no rows).
+fn best64(view: &[f32], rows: &[Vec<f32>]) -> Option<f64> {
+    rows.iter().map(|t| cos64(view, t)).reduce(f64::max)
+}
+
+/// Every acceptable score of candidate `c` (views within 1e-4 rad of the nearest count as ties):
+/// goal cosine + w * next cosine, a missing set counting 0.
+fn reference_candidate(
+    p: &Panorama,
+    next: &[Vec<f32>],
+    goal: &[Vec<f32>],
+    w: f32,
+    c: &Candidate,
+) -> Vec<f64> {
     let gaps: Vec<f64> = p.headings.iter().map(|&h| gap64(h, c.heading)).collect();
     let best = gaps.iter().cloned().fold(f64::INFINITY, f64::min);
     (0..p.views())
         .filter(|&v| gaps[v] <= best + 1e-4)
         .map(|v| {
             let view = &p.features[v * p.dim..(v + 1) * p.dim];
-            targets
-                .iter()
-                .map(|t| cos64(view, t))
-                .fold(f64::NEG_INFINITY, f64::max)
+            best64(view, goal).unwrap_or(0.0) + f64::from(w) * best64(view, next).unwrap_or(0.0)
         })
-        .map(|s| if s.is_finite() { s } else { 0.0 })
         .collect()
+}
+
+/// The acceptable STOP scores over `views`: a view shows the goal when its goal cosine reaches
+/// the threshold and every other retrieved or predicted event's; NaN = on a boundary (f32 vs f64).
+fn reference_stop(
+    p: &Panorama,
+    views: &[usize],
+    others: &[Vec<f32>],
+    goal: &[Vec<f32>],
+    threshold: f32,
+) -> f64 {
+    if goal.is_empty() || views.is_empty() {
+        return -1.0 - f64::from(STOP_BONUS);
+    }
+    let t = f64::from(threshold);
+    let mut shown = f64::NEG_INFINITY;
+    let mut best = f64::NEG_INFINITY;
+    for &v in views {
+        let view = &p.features[v * p.dim..(v + 1) * p.dim];
+        let g = best64(view, goal).unwrap_or(f64::NEG_INFINITY);
+        let o = best64(view, others).unwrap_or(f64::NEG_INFINITY);
+        if (g - t).abs() < 1e-5 || (g - o).abs() < 1e-5 {
+            return f64::NAN;
+        }
+        if g >= t && g >= o {
+            shown = shown.max(g);
+        }
+        best = best.max(g);
+    }
+    if shown.is_finite() {
+        f64::from(STOP_BONUS) + shown
+    } else {
+        best - f64::from(STOP_BONUS)
+    }
 }
 
 fn rows(flat: &[f32], dim: usize) -> Vec<Vec<f32>> {
@@ -67,6 +109,7 @@ proptest! {
         goal in arb_rows(DIM, 4),
         cands in proptest::collection::vec((-6.0f32..6.0, 0f32..4.0), 0..7),
         threshold in -0.5f32..0.99,
+        next_weight in 0f32..2.0,
     ) {
         let pano = Panorama {
             features: views.iter().flat_map(|(_, f)| f.clone()).collect(),
@@ -75,35 +118,51 @@ proptest! {
         };
         let k = Knowledge { dim: DIM, retrieved: retrieved.clone(), next: next.clone(), goal: goal.clone() };
         let candidates: Vec<Candidate> = cands.iter().map(|&(heading, distance)| Candidate { heading, distance }).collect();
-        let policy = KnowledgeBaseline::new(BaselineParams {
-            view_encoder: "test".into(), view_dim: DIM, stop_threshold: threshold,
-        }).unwrap();
+        let params = |stop_any_view| BaselineParams {
+            view_encoder: "test".into(), view_dim: DIM, stop_threshold: threshold, stop_any_view, next_weight,
+        };
         let instr = TokenEmbeddings::new(vec![0.1; 384], 1, 384).unwrap();
-        let s = policy.step(&Step { instruction: &instr, panorama: &pano, knowledge: &k, candidates: &candidates }).unwrap();
+        let step = Step { instruction: &instr, panorama: &pano, knowledge: &k, candidates: &candidates };
+        let s = KnowledgeBaseline::new(params(false)).unwrap().step(&step).unwrap();
 
-        // candidates: the view nearest in heading, best cosine to the successors (or the hits without any)
+        // candidates: the view nearest in heading; goal cosine + w * cosine to the successors (or
+        // to the hits without any)
         let targets = if next.is_empty() { rows(&retrieved, DIM) } else { rows(&next, DIM) };
+        let goal_rows = rows(&goal, DIM);
         prop_assert_eq!(s.candidates.len(), candidates.len());
         for (i, c) in candidates.iter().enumerate() {
-            let ok = reference_candidate(&pano, &targets, c);
-            prop_assert!(ok.iter().any(|&w| (f64::from(s.candidates[i]) - w).abs() < 1e-5),
+            let ok = reference_candidate(&pano, &targets, &goal_rows, next_weight, c);
+            prop_assert!(ok.iter().any(|&w| (f64::from(s.candidates[i]) - w).abs() < 1e-4),
                 "candidate {}: {} not in {:?}", i, s.candidates[i], ok);
         }
-        // STOP: the forward view (heading nearest 0) against the goal-room events
+        // STOP: the forward view (heading nearest 0; ties: any of them), or any view
+        let mut others = rows(&retrieved, DIM);
+        others.extend(rows(&next, DIM));
         let gaps: Vec<f64> = pano.headings.iter().map(|&h| gap64(h, 0.0)).collect();
         let best = gaps.iter().cloned().fold(f64::INFINITY, f64::min);
         let fwd: Vec<usize> = (0..pano.views()).filter(|&v| gaps[v] <= best + 1e-4).collect();
-        let goal_rows = rows(&goal, DIM);
-        let want: Vec<f64> = fwd.iter().map(|&v| {
-            let view = &pano.features[v * DIM..(v + 1) * DIM];
-            if goal_rows.is_empty() { return -1.0 - f64::from(STOP_BONUS); }
-            let m = goal_rows.iter().map(|g| cos64(view, g)).fold(f64::NEG_INFINITY, f64::max);
-            // on the threshold itself either side is acceptable (f32 vs f64)
-            if (m - f64::from(threshold)).abs() < 1e-5 { f64::NAN }
-            else if m >= f64::from(threshold) { f64::from(STOP_BONUS) + m } else { m - f64::from(STOP_BONUS) }
-        }).collect();
+        let want: Vec<f64> = fwd.iter().map(|&v| reference_stop(&pano, &[v], &others, &goal_rows, threshold)).collect();
         prop_assert!(want.iter().any(|&w| w.is_nan() || (f64::from(s.stop) - w).abs() < 1e-5),
             "stop {} not in {:?}", s.stop, want);
+        let any_view = KnowledgeBaseline::new(params(true)).unwrap().step(&step).unwrap();
+        let all: Vec<usize> = (0..pano.views()).collect();
+        let want_any = reference_stop(&pano, &all, &others, &goal_rows, threshold);
+        prop_assert!(want_any.is_nan() || (f64::from(any_view.stop) - want_any).abs() < 1e-5,
+            "any-view stop {} != {}", any_view.stop, want_any);
+    }
+}
+
+#[test]
+fn next_weight_must_be_a_finite_weight() {
+    for w in [f32::NAN, -0.1, f32::INFINITY] {
+        let r = KnowledgeBaseline::new(BaselineParams {
+            view_encoder: "x".into(),
+            view_dim: 4,
+            stop_threshold: 0.5,
+            stop_any_view: false,
+            next_weight: w,
+        });
+        assert!(r.is_err(), "next_weight {w} accepted");
     }
 }
 
@@ -119,7 +178,8 @@ fn bad_parameters_and_inputs_are_refused() {
         KnowledgeBaseline::new(BaselineParams {
             view_encoder: "x".into(),
             view_dim: 4,
-            stop_threshold: f32::NAN
+            stop_threshold: f32::NAN,
+            stop_any_view: false, next_weight: 1.0,
         })
         .is_err()
     );
@@ -127,7 +187,8 @@ fn bad_parameters_and_inputs_are_refused() {
         KnowledgeBaseline::new(BaselineParams {
             view_encoder: "x".into(),
             view_dim: 0,
-            stop_threshold: 0.5
+            stop_threshold: 0.5,
+            stop_any_view: false, next_weight: 1.0,
         })
         .is_err()
     );
@@ -135,6 +196,7 @@ fn bad_parameters_and_inputs_are_refused() {
         view_encoder: "x".into(),
         view_dim: 4,
         stop_threshold: 0.5,
+        stop_any_view: false, next_weight: 1.0,
     })
     .unwrap();
     let instr = TokenEmbeddings::new(vec![0.0; 384], 1, 384).unwrap();
@@ -268,6 +330,7 @@ fn follows_the_successors_and_stops_in_the_goal_room() {
         view_encoder: kg.metadata()["video_encoder"].clone(),
         view_dim: kg.video_dim(),
         stop_threshold: 0.999,
+        stop_any_view: false, next_weight: 1.0,
     })
     .unwrap();
     base.check_kg(&kg).unwrap();
@@ -280,7 +343,12 @@ fn follows_the_successors_and_stops_in_the_goal_room() {
             candidates: &cands,
         })
         .unwrap();
-    assert!((s.candidates[1] - 1.0).abs() < 1e-5, "{s:?}");
+    // the left view is the first predicted event itself (cosine 1), plus its cosine to the goal
+    let left_goal = goal
+        .iter()
+        .map(|&g| cosine(&vf.row(res.next[0] as usize), &vf.row(g as usize)))
+        .fold(f32::NEG_INFINITY, f32::max);
+    assert!((s.candidates[1] - (left_goal + 1.0)).abs() < 1e-4, "{s:?}");
     assert_eq!(s.action(), Action::Candidate(1), "{s:?}");
 
     // In the goal room: the forward view is a goal event's own feature.

@@ -361,7 +361,20 @@ struct Task {
     candidates: Vec<Candidate>,
     empty_decisions: u32,
     nav2_distance: f64,
+    /// when the current panorama began (its `panorama_timeout`)
+    observing_since_ns: i64,
+    /// the policy chose STOP and the current waypoint is the final approach to the goal view:
+    /// the STOP message
+    approach: Option<String>,
+    /// final approaches made for this instruction (each ends with a fresh look, see
+    /// [`MAX_APPROACHES`])
+    approaches: u32,
 }
+
+/// Final approaches per instruction: after the first, the robot looks again from closer (the
+/// panorama from afar aims within a view's 30 degrees) and STOP, if still chosen, approaches once
+/// more; after the last it arrives.
+const MAX_APPROACHES: u32 = 2;
 
 /// Measures elapsed time for [`StepCost`]; the core itself never reads a clock, the caller
 /// injects one ([`Navigator::set_stopwatch`]); without one all costs are zero.
@@ -653,6 +666,9 @@ impl Navigator {
                     candidates: Vec::new(),
                     empty_decisions: 0,
                     nav2_distance: f64::NAN,
+                    observing_since_ns: now_ns,
+                    approach: None,
+                    approaches: 0,
                 });
                 let note = if notes.is_empty() {
                     String::new()
@@ -702,6 +718,8 @@ impl Navigator {
         if let Some(t) = self.task.as_mut() {
             t.views.clear();
             t.turned = 0.0;
+            t.observing_since_ns = now_ns;
+            t.approach = None;
             t.last_yaw = self.odom.map_or(t.last_yaw, |(_, o)| o.pose.yaw);
         }
         let n = self.views_wanted();
@@ -936,6 +954,7 @@ impl Navigator {
             .iter()
             .enumerate()
             .fold(0usize, |b, (i, s)| if *s > scores[b] { i } else { b });
+        tracing::debug!(stop = scores.get(cands.len()).copied().unwrap_or(f32::NAN), candidates = ?&scores[..cands.len().min(scores.len())], "policy scores");
         task.candidates = cands.clone();
         // with no candidate, STOP needs a positive score (an argmax over STOP alone is no choice)
         if cands.is_empty() && scores[0] <= 0.0 {
@@ -948,16 +967,48 @@ impl Navigator {
             }
             return;
         }
+        let mut best = best;
+        if best == cands.len() && !cands.is_empty() && self.goal_view_blocked() {
+            // the view that matched the goal looks at an obstacle within the approach standoff:
+            // a close wall matches anything; take the best waypoint instead and look again there
+            tracing::info!("STOP not taken: the view matching the goal is blocked within goal_approach_standoff");
+            best = (0..cands.len())
+                .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+                .unwrap_or(0);
+        }
+        let approached = self.task.as_ref().map_or(0, |t| t.approaches);
+        if best != cands.len() && approached > 0 {
+            // the closer look after a final approach only refines where to stop: the STOP stands,
+            // and the robot closes in on the view that matches the goal best from here
+            out.markers = Some(self.markers(now_ns, &cands, None));
+            let msg = "policy chose STOP earlier; the closer look".to_string();
+            if approached < MAX_APPROACHES
+                && let Some((wp, view_deg)) = self.approach_waypoint(odom)
+            {
+                self.begin_approach(now_ns, wp, view_deg, msg, out);
+            } else {
+                let msg = format!("{msg} leaves nothing to gain; arrived");
+                self.end_task(now_ns, State::Arrived, msg, true, out);
+            }
+            return;
+        }
         if best == cands.len() {
             out.markers = Some(self.markers(now_ns, &cands, None));
             let msg = format!(
                 "policy chose STOP at step {}",
                 self.task.as_ref().map_or(0, |t| t.step)
             );
-            self.end_task(now_ns, State::Arrived, msg, true, out);
+            if let Some((wp, view_deg)) = self.approach_waypoint(odom) {
+                self.begin_approach(now_ns, wp, view_deg, msg, out);
+            } else {
+                self.end_task(now_ns, State::Arrived, msg, true, out);
+            }
             return;
         }
         let c = cands[best];
+        let Some(task) = self.task.as_mut() else {
+            return;
+        };
         task.empty_decisions = 0;
         let wp = Pose2 {
             x: c.x,
@@ -992,6 +1043,83 @@ impl Navigator {
                 c.heading.to_degrees(),
                 cands.len()
             ),
+            out,
+        );
+    }
+
+    /// The best goal-matching view of the panorama (see [`Self::approach_waypoint`]).
+    fn goal_view(&self) -> Option<&View> {
+        let task = self.task.as_ref()?;
+        let goal: &[Vec<f32>] = task.fine.as_ref().map_or(&[], |f| &f.goal_features);
+        task.views
+            .iter()
+            .filter_map(|v| {
+                let f = v.feature.as_deref()?;
+                let c = goal
+                    .iter()
+                    .map(|g| cosine(f, g))
+                    .fold(f32::NEG_INFINITY, f32::max);
+                c.is_finite().then_some((v, c))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(v, _)| v)
+    }
+
+    /// Whether the best goal-matching view is blocked within `goal_approach_standoff` (only with
+    /// the final approach on).
+    fn goal_view_blocked(&self) -> bool {
+        let standoff = self.p.goal_approach_standoff;
+        standoff > 0.0
+            && self.p.goal_output != GoalOutput::Nav2
+            && self.goal_view().is_some_and(|v| v.free_m < standoff)
+    }
+
+    /// The final approach after STOP: toward the panorama view that best matches the goal's
+    /// video features (the forward view when nothing matches or no view has a feature), as far
+    /// as that view's free distance allows while leaving `goal_approach_standoff` ahead of the
+    /// footprint, at most `goal_approach_max_distance`. `None`: stop where the robot stands
+    /// (approach off, or nothing to gain). The angle is the chosen view's, for the message.
+    fn approach_waypoint(&self, odom: Odom) -> Option<(Pose2, f64)> {
+        let standoff = self.p.goal_approach_standoff;
+        if standoff <= 0.0 || self.p.goal_output == GoalOutput::Nav2 {
+            return None;
+        }
+        let best = self.goal_view();
+        let (heading, free) = match best {
+            Some(v) => (v.heading, v.free_m),
+            None => (odom.pose.yaw, self.free_ahead(0.0)),
+        };
+        let d = (free + self.p.obstacle_clearance - standoff)
+            .clamp(0.0, self.p.goal_approach_max_distance);
+        tracing::debug!(heading, free, d, matched = best.is_some(), "final approach");
+        if d <= self.p.xy_goal_tolerance {
+            return None;
+        }
+        let wp = Pose2 {
+            x: odom.pose.x + d * heading.cos(),
+            y: odom.pose.y + d * heading.sin(),
+            yaw: heading,
+        };
+        Some((wp, wrap(heading - odom.pose.yaw).to_degrees()))
+    }
+
+    fn begin_approach(&mut self, now_ns: i64, wp: Pose2, rel_deg: f64, stop: String, out: &mut Outputs) {
+        let Some(task) = self.task.as_mut() else {
+            return;
+        };
+        let Some((_, odom)) = self.odom else { return };
+        let d = (wp.x - odom.pose.x).hypot(wp.y - odom.pose.y);
+        task.waypoint = Some(wp);
+        task.waypoint_since_ns = now_ns;
+        task.nav2_distance = f64::NAN;
+        task.approach = Some(stop.clone());
+        task.approaches += 1;
+        let goal = self.goal_msg(now_ns, wp);
+        out.goal_pose = Some(goal);
+        self.set_state(
+            now_ns,
+            State::Moving,
+            format!("{stop}: approaching the goal, {d:.2} m at {rel_deg:.0} deg"),
             out,
         );
     }
@@ -1044,8 +1172,18 @@ impl Navigator {
         let Some(task) = self.task.as_mut() else {
             return;
         };
-        task.step += 1;
         task.waypoint = None;
+        if let Some(stop) = task.approach.take() {
+            if task.approaches < MAX_APPROACHES {
+                let why = format!("{stop}; approached the goal ({why}); looking again from here");
+                self.begin_observing(now_ns, why, out);
+            } else {
+                let msg = format!("{stop}; approached the goal ({why})");
+                self.end_task(now_ns, State::Arrived, msg, true, out);
+            }
+            return;
+        }
+        task.step += 1;
         if self.p.max_steps > 0 && task.step >= self.p.max_steps {
             let msg = format!("step budget ({}) used up without STOP", self.p.max_steps);
             self.end_task(now_ns, State::Failed, msg, false, out);
@@ -1068,6 +1206,19 @@ impl Navigator {
                 self.end_task(now_ns, State::Failed, msg, false, out);
             } else {
                 self.check_stale(now_ns, out);
+                if self.state == State::Observing
+                    && self.paused.is_none()
+                    && let Some(task) = &self.task
+                    && !task.views.is_empty()
+                    && secs(now_ns - task.observing_since_ns) > self.p.panorama_timeout
+                {
+                    tracing::warn!(
+                        views = task.views.len(),
+                        "panorama not completed in {} s (turning blocked?): deciding with the views captured",
+                        self.p.panorama_timeout
+                    );
+                    self.decide(now_ns, out);
+                }
             }
         }
         if out.intent.is_some() {
@@ -1530,6 +1681,25 @@ fn knowledge_msg(
     }
 }
 
+/// Cosine similarity; 0 when either vector has zero norm or the lengths differ.
+fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    if a.len() != b.len() {
+        return 0.0;
+    }
+    let (mut ab, mut aa, mut bb) = (0f32, 0f32, 0f32);
+    for (&x, &y) in a.iter().zip(b) {
+        ab += x * y;
+        aa += x * x;
+        bb += y * y;
+    }
+    if aa > 0.0 && bb > 0.0 {
+        ab / (aa.sqrt() * bb.sqrt())
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 #[path = "core_tests.rs"]
 mod tests;
+

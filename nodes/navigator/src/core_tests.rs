@@ -89,10 +89,13 @@ struct Sim {
 
 const MS: i64 = 1_000_000;
 
+/// The state machine without the final approach (STOP arrives where it is chosen); the
+/// approach has its own test.
 fn params() -> NavigatorParams {
     NavigatorParams {
         panorama_views: 4,
         panorama_view_spacing: std::f64::consts::FRAC_PI_2,
+        goal_approach_standoff: 0.0,
         ..NavigatorParams::default()
     }
 }
@@ -645,4 +648,47 @@ fn idle_sends_heartbeats_at_the_control_rate() {
     assert_eq!(beats, 20);
     let st: Vec<_> = s.log.iter().flat_map(|o| o.status.clone()).collect();
     assert!(!st.is_empty());
+}
+
+#[test]
+fn stop_approaches_the_goal_looks_again_and_arrives() {
+    let p = NavigatorParams {
+        goal_approach_standoff: 0.15,
+        ..params()
+    };
+    // STOP at the first decision; the closer look's choice (a waypoint) does not cancel it
+    let mut s = Sim::new(p, vec![None, Some(0)]);
+    s.run(0.5);
+    s.feed(Input::Instruction("find the water".into()));
+    s.run(120.0);
+    assert_eq!(s.nav.state(), State::Arrived, "{}", s.nav.message());
+    use NavigatorStatus as N;
+    let states = s.states();
+    assert_eq!(
+        states,
+        vec![
+            N::IDLE,
+            N::RETRIEVING,
+            N::OBSERVING,
+            N::DECIDING,
+            N::MOVING,
+            N::OBSERVING,
+            N::DECIDING,
+            N::MOVING,
+            N::ARRIVED
+        ],
+        "{}",
+        s.nav.message()
+    );
+    let msgs: Vec<String> = s
+        .log
+        .iter()
+        .flat_map(|o| o.status.iter().map(|st| st.message.clone()))
+        .collect();
+    assert!(
+        msgs.iter().any(|m| m.contains("policy chose STOP at step 0: approaching the goal")),
+        "{msgs:?}"
+    );
+    assert!(msgs.iter().any(|m| m.contains("looking again from here")), "{msgs:?}");
+    assert!(s.nav.message().contains("approached the goal"), "{}", s.nav.message());
 }

@@ -79,6 +79,8 @@ pub struct RetrievalParams {
     pub max_nodes: usize,
     /// Fine events per step.
     pub n: usize,
+    /// The best goal-room seeds that stand for the goal.
+    pub goal_seeds: usize,
     /// Augmentation mix.
     pub mix: Mix,
 }
@@ -218,11 +220,13 @@ impl Retriever for KgRetriever {
         ranked.extend(r.next.iter().copied());
         let augmented = ste_kg::augment(&self.instruction, &self.kg, &ranked, self.p.mix);
         let hit_ids: Vec<u32> = r.hits.iter().map(|h| h.id).collect();
-        // what the goal looks like: the seeds (the events the instruction matched) that lie in
-        // the goal room, else every goal-room event of the subgraph
+        // what the goal looks like: the best seeds (the events the instruction matched) that lie
+        // in the goal room, else every goal-room event of the subgraph; a lower seed of the goal
+        // room is often another corner of it (the sink of the pantry for "water")
         let goal_ids = match ste_policy::goal_room(&self.kg, sub) {
             Some(room) => {
-                let seeds = ste_policy::goal_seeds(&self.kg, sub, room);
+                let mut seeds = ste_policy::goal_seeds(&self.kg, sub, room);
+                seeds.truncate(self.p.goal_seeds.max(1));
                 if seeds.is_empty() {
                     ste_policy::goal_nodes(&self.kg, sub, room)
                 } else {

@@ -68,11 +68,15 @@ impl PolicyAdapter {
         view_encoder: &str,
         view_dim: usize,
         stop_threshold: f32,
+        stop_any_view: bool,
+        next_weight: f32,
     ) -> Result<PolicyAdapter, PolicyError> {
         let b = KnowledgeBaseline::new(BaselineParams {
             view_encoder: view_encoder.to_string(),
             view_dim,
             stop_threshold,
+            stop_any_view,
+            next_weight,
         })?;
         Ok(PolicyAdapter {
             inner: Box::new(b),
@@ -220,7 +224,7 @@ mod tests {
 
     #[test]
     fn baseline_follows_the_next_events_and_stops_at_the_goal_seed() {
-        let mut p = PolicyAdapter::baseline("test", 4, 0.9).unwrap();
+        let mut p = PolicyAdapter::baseline("test", 4, 0.9, false, 1.0).unwrap();
         // robot heading 1.0 rad in odom; views at odom 1.0 (forward) and 1.0 + pi/2
         let views = [
             View {
@@ -267,7 +271,7 @@ mod tests {
 
     #[test]
     fn baseline_without_features_explores_and_never_stops() {
-        let mut p = PolicyAdapter::baseline("test", 4, 0.5).unwrap();
+        let mut p = PolicyAdapter::baseline("test", 4, 0.5, false, 1.0).unwrap();
         let views = [View {
             heading: 0.0,
             feature: None,

@@ -65,6 +65,7 @@ pub fn retrieval_params(p: &NavigatorParams) -> RetrievalParams {
         max_depth: p.coarse_max_depth as usize,
         max_nodes: p.coarse_max_nodes as usize,
         n: p.fine_top_n as usize,
+        goal_seeds: p.goal_seeds as usize,
         mix: Mix {
             events: p.augment_events as usize,
             scenes: p.augment_scenes as usize,
@@ -254,7 +255,13 @@ pub fn navigator(p: &NavigatorParams) -> Result<Navigator, StartError> {
                 Some(e) => (e.name(), e.dim()),
                 None => (kg_video_encoder(&kg).to_string(), kg.video_dim()),
             };
-            let b = PolicyAdapter::baseline(&name, dim, p.baseline_stop_threshold as f32).map_err(
+            let b = PolicyAdapter::baseline(
+                &name,
+                dim,
+                p.baseline_stop_threshold as f32,
+                p.baseline_stop_any_view,
+                p.baseline_next_weight as f32,
+            ).map_err(
                 |e| StartError::Policy {
                     path: PathBuf::new(),
                     reason: format!("the knowledge-guided baseline: {e}"),

@@ -85,6 +85,9 @@ fn forward(kg: &Path) -> Vec<String> {
         format!("kg_file:={}", kg.display()),
         "panorama_mode:=forward".into(),
         "waypoint_timeout:=2.0".into(),
+        // STOP where it is chosen: a replayed robot cannot drive a final approach (the core's
+        // own test covers the approach)
+        "goal_approach_standoff:=0.0".into(),
     ]
 }
 
