@@ -1,0 +1,101 @@
+//! End to end, live (issue 14): `sim run` (the office world over DDS, on simulated time) + the real
+//! `collision_gate` + the `navigator` with the office KG (data/office_kg/office.kg) and the real
+//! MiniLM and EfficientNet-Lite0 models, all three our executables as a user launches them, and a
+//! real rclpy client (tests/oracles/e2e_sim.py) that says "I am thirsty, find the water for me" on
+//! `/instruction`. Passes when the navigator says `arrived`, the simulator's ground truth puts the
+//! Leo within 1.0 m of the water dispenser in the pantry, and the simulator counted no collision.
+//! The preemption run first asks for the printer, preempts it mid-way with the thirsty
+//! instruction, and after arriving says "Stop!" (state stopped).
+//!
+//! `sim` and `collision_gate` come from the target directory beside `navigator` (`cargo test
+//! --workspace` builds them). The run's logs stay in `target/e2e_sim/<mode>/`.
+
+mod support;
+
+use std::process::Command;
+
+use support::*;
+
+/// One closed loop at a time: two of them on a 2-core machine would only measure the machine.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn sibling(name: &str) -> Option<std::path::PathBuf> {
+    let p = navigator_bin().with_file_name(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    if p.is_file() {
+        Some(p)
+    } else {
+        skip(&format!(
+            "{} is missing: build it with `cargo build -p {}`",
+            p.display(),
+            if name == "sim" { "sim" } else { name }
+        ));
+        None
+    }
+}
+
+fn e2e(mode: &str) {
+    let _one = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let Some(_) = minilm() else { return };
+    let Some(_) = view_model(ste_infer::ViewModel::EfficientNetLite0) else {
+        return;
+    };
+    let Some(py) = python("rclpy, diagnostic_msgs.msg, geometry_msgs.msg, std_msgs.msg") else {
+        return;
+    };
+    let Some(()) = netns_ok() else { return };
+    let (Some(sim), Some(gate)) = (sibling("sim"), sibling("collision_gate")) else {
+        return;
+    };
+    let out_dir = navigator_bin()
+        .parent()
+        .and_then(|d| d.parent())
+        .map_or_else(std::env::temp_dir, |t| t.join("e2e_sim"))
+        .join(mode);
+    let o = Command::new("unshare")
+        .args([
+            "-n",
+            "sh",
+            "-c",
+            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
+            "sh",
+        ])
+        .arg(py)
+        .arg(repo_root().join("tests/oracles/e2e_sim.py"))
+        .arg(sim)
+        .arg(gate)
+        .arg(navigator_bin())
+        .arg(repo_root())
+        .arg(&out_dir)
+        .arg(mode)
+        .env_remove("ROS_DOMAIN_ID")
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("run tests/oracles/e2e_sim.py");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let log = |n: &str| {
+        let s = std::fs::read_to_string(out_dir.join(format!("{n}.log"))).unwrap_or_default();
+        let tail: Vec<&str> = s.lines().rev().take(25).collect();
+        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+    };
+    assert!(
+        o.status.success() && out.contains("e2e: OK"),
+        "e2e_sim {mode} failed ({}):\n{out}\n--- stderr ---\n{err}\n--- navigator.log (tail) ---\n{}\n--- sim.log (tail) ---\n{}",
+        o.status,
+        log("navigator"),
+        log("sim")
+    );
+    println!("{}", out.trim());
+}
+
+#[test]
+fn thirsty_instruction_on_the_topic_stops_the_leo_at_the_water_dispenser() {
+    e2e("topic");
+}
+
+#[test]
+fn a_second_instruction_preempts_the_first_and_stop_stops() {
+    e2e("preempt");
+}

@@ -1,0 +1,156 @@
+"""End to end, live: `sim run` + `collision_gate` + `navigator`, and a real rclpy client.
+
+usage: e2e_sim.py SIM_BIN GATE_BIN NAV_BIN ROOT OUT_DIR MODE
+MODE: `topic`   -- "I am thirsty, find the water for me" on /instruction;
+      `preempt` -- "find the printer" first, then the thirsty instruction mid-way (it preempts),
+                   then, once it has arrived, "stop" (state stopped, zero intent).
+
+Run inside the test's private network namespace. All three of our processes run on simulated time
+(`/clock` from `sim run`), as they would against a robot bag or Gazebo. The client reads the
+navigator's state from /diagnostics (ste_vln_msgs has no rclpy package) and the true pose from
+/sim/ground_truth. Success: the navigator says `arrived`, the robot's centre is within 1.0 m of the
+water dispenser (the simulator's success rule) inside the pantry, and the simulator counted no
+collision. Prints `e2e: OK ...` and exits 0, else an AssertionError names what went wrong.
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+WATER = (14.0, 0.35)           # nodes/sim/worlds/office.yaml
+PANTRY = ((13.0, 0.0), (20.0, 5.0))
+START = "15.0,3.8,-1.5708"      # in the pantry, 3.5 m from the water dispenser, facing the counter
+THIRSTY = "I am thirsty, find the water for me"
+FINAL = ("arrived", "failed", "stopped")
+
+
+def main(sim_bin, gate_bin, nav_bin, root, out, mode):
+    os.makedirs(out, exist_ok=True)
+    rate = os.environ.get("E2E_RATE", "1.0")
+    wall_budget = float(os.environ.get("E2E_WALL_S", "420"))
+    params = os.path.join(root, "params/leo.yaml")
+    kg = os.path.join(root, "data/office_kg/office.kg")
+    logs = {n: open(os.path.join(out, f"{n}.log"), "w") for n in ("sim", "gate", "navigator")}
+    summary = os.path.join(out, "sim_summary.json")
+    procs = {
+        "sim": subprocess.Popen(
+            [sim_bin, "run", "--world", os.path.join(root, "nodes/sim/worlds/office.yaml"),
+             "--start", START, "--rate", rate, "--camera-hz", "5", "--summary-json", summary,
+             "--ros-args"], stdout=logs["sim"], stderr=subprocess.STDOUT),
+        "gate": subprocess.Popen(
+            [gate_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true"],
+            stdout=logs["gate"], stderr=subprocess.STDOUT),
+        "navigator": subprocess.Popen(
+            [nav_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
+             "-p", f"kg_file:={kg}", "-p", "status_period:=0.5"],
+            stdout=logs["navigator"], stderr=subprocess.STDOUT),
+    }
+    rclpy.init(args=[])
+    node = rclpy.create_node("e2e_client")
+    got = {"state": None, "states": [], "message": "", "pose": None}
+
+    def diag(m):
+        for s in m.status:
+            if s.name != "navigator":
+                continue
+            for kv in s.values:
+                if kv.key == "state":
+                    got["state"] = kv.value
+                    got["message"] = s.message
+                    if not got["states"] or got["states"][-1] != kv.value:
+                        got["states"].append(kv.value)
+
+    def pose(m):
+        got["pose"] = (m.pose.position.x, m.pose.position.y)
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", diag, RELIABLE)
+    node.create_subscription(PoseStamped, "/sim/ground_truth", pose, RELIABLE)
+    instr = node.create_publisher(String, "/instruction", RELIABLE)
+    t0 = time.monotonic()
+
+    def alive():
+        for n, p in procs.items():
+            assert p.poll() is None, f"{n} exited early ({p.returncode}); see {out}/{n}.log"
+
+    def spin_until(pred, timeout, what):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            alive()
+            if pred():
+                return
+        raise AssertionError(f"timed out waiting for {what}; states {got['states']}, "
+                             f"last message {got['message']!r}, pose {got['pose']}")
+
+    def say(text, until):
+        # reliable, but the navigator may not have matched the writer yet: repeat until it reacts
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            instr.publish(String(data=text))
+            for _ in range(20):
+                rclpy.spin_once(node, timeout_sec=0.05)
+                if until():
+                    return
+            alive()
+        raise AssertionError(f"the navigator did not react to {text!r}: states {got['states']}")
+
+    try:
+        spin_until(lambda: got["state"] == "idle" and got["pose"] is not None, 120,
+                   "the navigator idle and the simulator's ground truth")
+        if mode == "preempt":
+            say("I need to print something, take me to the printer",
+                lambda: got["state"] not in (None, "idle"))
+            spin_until(lambda: got["state"] == "moving", 120, "the printer task moving")
+            got["states"].clear()
+            say(THIRSTY, lambda: "preempted" in got["message"] or "retrieving" in got["states"])
+        else:
+            say(THIRSTY, lambda: got["state"] not in (None, "idle"))
+        left = wall_budget - (time.monotonic() - t0)
+        spin_until(lambda: got["state"] in FINAL, left, "a final state")
+        final_state, final_msg = got["state"], got["message"]
+        # let the base settle, then read where it is
+        spin_until(lambda: True, 0.1, "")
+        time.sleep(1.0)
+        for _ in range(20):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        x, y = got["pose"]
+        if mode == "preempt" and final_state == "arrived":
+            say("Stop!", lambda: got["state"] == "stopped")
+    finally:
+        for n in ("navigator", "gate", "sim"):
+            p = procs[n]
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for n, p in procs.items():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        node.destroy_node()
+        rclpy.shutdown()
+    with open(summary) as f:
+        s = json.load(f)
+    d = math.hypot(x - WATER[0], y - WATER[1])
+    in_pantry = PANTRY[0][0] <= x <= PANTRY[1][0] and PANTRY[0][1] <= y <= PANTRY[1][1]
+    report = (f"state {final_state} ({final_msg!r}), stop at ({x:.2f}, {y:.2f}), {d:.2f} m from the "
+              f"water dispenser, collisions {s.get('collisions')}, sim {s.get('sim_time_s')} s, "
+              f"wall {time.monotonic() - t0:.0f} s, states {got['states']}")
+    assert final_state == "arrived", "not arrived: " + report
+    assert s.get("collisions") == 0, "collisions: " + report
+    assert in_pantry and d <= 1.0, "not at the water dispenser: " + report
+    print("e2e: OK " + report)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:7])
