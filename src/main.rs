@@ -121,7 +121,11 @@ impl Narrated {
                 Journal::Waypoint { t_s, step, x, y } => {
                     println!("[{t_s:6.1} s] decision {step}: waypoint ({x:.2}, {y:.2})");
                 }
-                Journal::State { t_s, state, message } => {
+                Journal::State {
+                    t_s,
+                    state,
+                    message,
+                } => {
                     println!("[{t_s:6.1} s] {state}: {message}");
                 }
             }
@@ -265,7 +269,7 @@ fn run(cli: Cli) -> Result<()> {
         max_time_s: cli.max_time,
         ..Default::default()
     };
-    let wall = std::time::Instant::now();
+    let wall = wall_now();
     let r = run_episode(&world, &ep, &mut agent, &cfg, &mut sink).context("the episode")?;
     agent.print();
     eprintln!();
@@ -313,7 +317,9 @@ fn ensure_models(p: &navigator::params::NavigatorParams) -> Result<()> {
     let text = ste_infer::TextEncoder::default_dir();
     let view = p.view_encoder.map(|m| m.default_dir());
     let missing = !text.join("model.onnx").exists()
-        || view.as_ref().is_some_and(|d| !d.join("model.onnx").exists());
+        || view
+            .as_ref()
+            .is_some_and(|d| !d.join("model.onnx").exists());
     if !missing {
         return Ok(());
     }
@@ -330,9 +336,18 @@ fn ensure_models(p: &navigator::params::NavigatorParams) -> Result<()> {
         .status()
         .with_context(|| format!("running {}", setup.display()))?;
     if !st.success() {
-        bail!("{} failed ({st}); run it by hand to see why", setup.display());
+        bail!(
+            "{} failed ({st}); run it by hand to see why",
+            setup.display()
+        );
     }
     Ok(())
+}
+
+/// The binary (not a core) times its own run for the wall-time figure it prints.
+#[allow(clippy::disallowed_methods)]
+fn wall_now() -> std::time::Instant {
+    std::time::Instant::now()
 }
 
 fn main() -> ExitCode {

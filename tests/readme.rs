@@ -21,13 +21,26 @@ fn readme_main_job_is_the_demo_and_it_reaches_the_water() {
         .strip_prefix("cargo run --release")
         .map(str::trim)
         .filter(|rest| rest.is_empty() || rest.starts_with("-- "))
-        .unwrap_or_else(|| panic!("the README's first command is `cargo run --release`, not {first:?}"));
-    let args: Vec<&str> = args.strip_prefix("--").unwrap_or(args).split_whitespace().collect();
+        .unwrap_or_else(|| {
+            panic!("the README's first command is `cargo run --release`, not {first:?}")
+        });
+    let args: Vec<&str> = args
+        .strip_prefix("--")
+        .unwrap_or(args)
+        .split_whitespace()
+        .collect();
     let models = repo_root().join(".cache/models");
     for m in ["all-MiniLM-L6-v2", "efficientnet-lite0"] {
         if !models.join(m).join("model.onnx").is_file() {
-            assert!(!oracles_required(), "{m} absent in {} (STE_REQUIRE_ORACLES=1)", models.display());
-            println!("SKIP: {m} absent in {} (run scripts/setup)", models.display());
+            assert!(
+                !oracles_required(),
+                "{m} absent in {} (STE_REQUIRE_ORACLES=1)",
+                models.display()
+            );
+            println!(
+                "SKIP: {m} absent in {} (run scripts/setup)",
+                models.display()
+            );
             return;
         }
     }
@@ -38,7 +51,11 @@ fn readme_main_job_is_the_demo_and_it_reaches_the_water() {
         .expect("run the demo");
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "the demo failed ({}):\n{stdout}\n{stderr}", out.status);
+    assert!(
+        out.status.success(),
+        "the demo failed ({}):\n{stdout}\n{stderr}",
+        out.status
+    );
     for want in [
         "ste-vln demo: \"I am thirsty, find the water for me\"",
         "coarse retrieval",
@@ -50,7 +67,10 @@ fn readme_main_job_is_the_demo_and_it_reaches_the_water() {
         "episode bag: ",
         "top-down path: ",
     ] {
-        assert!(stdout.contains(want), "the demo's output lacks {want:?}:\n{stdout}");
+        assert!(
+            stdout.contains(want),
+            "the demo's output lacks {want:?}:\n{stdout}"
+        );
     }
     let line = |p: &str| {
         stdout
@@ -60,8 +80,13 @@ fn readme_main_job_is_the_demo_and_it_reaches_the_water() {
             .to_string()
     };
     let bag_line = line("episode bag: ");
-    let (bag, count) = bag_line.split_once(" (").expect("episode bag: PATH (N messages)");
-    let count: u64 = count.trim_end_matches(" messages)").parse().expect("message count");
+    let (bag, count) = bag_line
+        .split_once(" (")
+        .expect("episode bag: PATH (N messages)");
+    let count: u64 = count
+        .trim_end_matches(" messages)")
+        .parse()
+        .expect("message count");
     let png = std::fs::read(repo_root().join(line("top-down path: "))).expect("the PNG");
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "the path image is a PNG");
     let Some(py) = python() else { return };
@@ -72,7 +97,11 @@ fn readme_main_job_is_the_demo_and_it_reaches_the_water() {
         .expect("bag_inspect.py");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("bag_inspect JSON");
-    assert_eq!(v["statistics"]["message_count"].as_u64(), Some(count), "{v}");
+    assert_eq!(
+        v["statistics"]["message_count"].as_u64(),
+        Some(count),
+        "{v}"
+    );
     let topics: Vec<&str> = v["channels"]
         .as_array()
         .expect("channels")

@@ -161,7 +161,8 @@ fn main() -> anyhow::Result<()> {
         view_encoder: view_encoder.into(),
         view_dim: d_view,
         stop_threshold: 0.9,
-        stop_any_view: false, next_weight: 1.0,
+        stop_any_view: false,
+        next_weight: 1.0,
     })?;
 
     for engine in engines() {

@@ -144,7 +144,11 @@ impl Policy for KnowledgeBaseline {
         } else {
             p.forward().and_then(goal_view).into_iter().collect()
         };
-        let shown = views.iter().filter(|v| v.1).map(|v| v.0).max_by(f32::total_cmp);
+        let shown = views
+            .iter()
+            .filter(|v| v.1)
+            .map(|v| v.0)
+            .max_by(f32::total_cmp);
         let best = views.iter().map(|v| v.0).max_by(f32::total_cmp);
         let stop = match (shown, best) {
             (Some(s), _) => STOP_BONUS + s,

@@ -179,7 +179,8 @@ fn bad_parameters_and_inputs_are_refused() {
             view_encoder: "x".into(),
             view_dim: 4,
             stop_threshold: f32::NAN,
-            stop_any_view: false, next_weight: 1.0,
+            stop_any_view: false,
+            next_weight: 1.0,
         })
         .is_err()
     );
@@ -188,7 +189,8 @@ fn bad_parameters_and_inputs_are_refused() {
             view_encoder: "x".into(),
             view_dim: 0,
             stop_threshold: 0.5,
-            stop_any_view: false, next_weight: 1.0,
+            stop_any_view: false,
+            next_weight: 1.0,
         })
         .is_err()
     );
@@ -196,7 +198,8 @@ fn bad_parameters_and_inputs_are_refused() {
         view_encoder: "x".into(),
         view_dim: 4,
         stop_threshold: 0.5,
-        stop_any_view: false, next_weight: 1.0,
+        stop_any_view: false,
+        next_weight: 1.0,
     })
     .unwrap();
     let instr = TokenEmbeddings::new(vec![0.0; 384], 1, 384).unwrap();
@@ -330,7 +333,8 @@ fn follows_the_successors_and_stops_in_the_goal_room() {
         view_encoder: kg.metadata()["video_encoder"].clone(),
         view_dim: kg.video_dim(),
         stop_threshold: 0.999,
-        stop_any_view: false, next_weight: 1.0,
+        stop_any_view: false,
+        next_weight: 1.0,
     })
     .unwrap();
     base.check_kg(&kg).unwrap();

@@ -971,7 +971,9 @@ impl Navigator {
         if best == cands.len() && !cands.is_empty() && self.goal_view_blocked() {
             // the view that matched the goal looks at an obstacle within the approach standoff:
             // a close wall matches anything; take the best waypoint instead and look again there
-            tracing::info!("STOP not taken: the view matching the goal is blocked within goal_approach_standoff");
+            tracing::info!(
+                "STOP not taken: the view matching the goal is blocked within goal_approach_standoff"
+            );
             best = (0..cands.len())
                 .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
                 .unwrap_or(0);
@@ -1103,7 +1105,14 @@ impl Navigator {
         Some((wp, wrap(heading - odom.pose.yaw).to_degrees()))
     }
 
-    fn begin_approach(&mut self, now_ns: i64, wp: Pose2, rel_deg: f64, stop: String, out: &mut Outputs) {
+    fn begin_approach(
+        &mut self,
+        now_ns: i64,
+        wp: Pose2,
+        rel_deg: f64,
+        stop: String,
+        out: &mut Outputs,
+    ) {
         let Some(task) = self.task.as_mut() else {
             return;
         };
@@ -1702,4 +1711,3 @@ fn cosine(a: &[f32], b: &[f32]) -> f32 {
 #[cfg(test)]
 #[path = "core_tests.rs"]
 mod tests;
-

@@ -686,9 +686,17 @@ fn stop_approaches_the_goal_looks_again_and_arrives() {
         .flat_map(|o| o.status.iter().map(|st| st.message.clone()))
         .collect();
     assert!(
-        msgs.iter().any(|m| m.contains("policy chose STOP at step 0: approaching the goal")),
+        msgs.iter()
+            .any(|m| m.contains("policy chose STOP at step 0: approaching the goal")),
         "{msgs:?}"
     );
-    assert!(msgs.iter().any(|m| m.contains("looking again from here")), "{msgs:?}");
-    assert!(s.nav.message().contains("approached the goal"), "{}", s.nav.message());
+    assert!(
+        msgs.iter().any(|m| m.contains("looking again from here")),
+        "{msgs:?}"
+    );
+    assert!(
+        s.nav.message().contains("approached the goal"),
+        "{}",
+        s.nav.message()
+    );
 }

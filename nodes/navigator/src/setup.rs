@@ -261,12 +261,11 @@ pub fn navigator(p: &NavigatorParams) -> Result<Navigator, StartError> {
                 p.baseline_stop_threshold as f32,
                 p.baseline_stop_any_view,
                 p.baseline_next_weight as f32,
-            ).map_err(
-                |e| StartError::Policy {
-                    path: PathBuf::new(),
-                    reason: format!("the knowledge-guided baseline: {e}"),
-                },
-            )?;
+            )
+            .map_err(|e| StartError::Policy {
+                path: PathBuf::new(),
+                reason: format!("the knowledge-guided baseline: {e}"),
+            })?;
             tracing::warn!(
                 stop_threshold = p.baseline_stop_threshold,
                 "no trained policy installed (policy_dir is empty): running the knowledge-guided baseline ({})",
