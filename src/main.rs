@@ -42,7 +42,7 @@ struct Cli {
     #[arg(long)]
     goal_room: Option<String>,
     /// Start pose `x,y,yaw` (map frame, m and rad).
-    #[arg(long, default_value = "15.0,3.8,-1.5708", value_parser = parse_pose)]
+    #[arg(long, default_value = "15.8,6.0,-1.5708", value_parser = parse_pose)]
     start: [f64; 3],
     /// World variant seed (0: the world as written).
     #[arg(long, default_value_t = 0)]

@@ -30,7 +30,7 @@ from std_msgs.msg import String
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 WATER = (14.0, 0.35)           # nodes/sim/worlds/office.yaml
 PANTRY = ((13.0, 0.0), (20.0, 5.0))
-START = "15.0,3.8,-1.5708"      # in the pantry, 3.5 m from the water dispenser, facing the counter
+START = os.environ.get("E2E_START", "15.0,3.8,-1.5708")  # in the pantry, 3.5 m from the water dispenser
 THIRSTY = "I am thirsty, find the water for me"
 FINAL = ("arrived", "failed", "stopped")
 

@@ -366,6 +366,9 @@ struct Task {
     /// the policy chose STOP and the current waypoint is the final approach to the goal view:
     /// the STOP message
     approach: Option<String>,
+    /// the scan returns seen during the current panorama, odom frame: a 360° picture of the
+    /// surroundings (one scan covers the G6's 212°)
+    points: Vec<(f64, f64)>,
     /// final approaches made for this instruction (each ends with a fresh look, see
     /// [`MAX_APPROACHES`])
     approaches: u32,
@@ -669,6 +672,7 @@ impl Navigator {
                     observing_since_ns: now_ns,
                     approach: None,
                     approaches: 0,
+                    points: Vec::new(),
                 });
                 let note = if notes.is_empty() {
                     String::new()
@@ -720,6 +724,7 @@ impl Navigator {
             t.turned = 0.0;
             t.observing_since_ns = now_ns;
             t.approach = None;
+            t.points.clear();
             t.last_yaw = self.odom.map_or(t.last_yaw, |(_, o)| o.pose.yaw);
         }
         let n = self.views_wanted();
@@ -742,6 +747,7 @@ impl Navigator {
         let n = self.views_wanted();
         let spacing = self.p.panorama_view_spacing;
         let free = self.free_ahead(0.0);
+        let seen = self.scan_points_odom(&odom);
         let Some(task) = self.task.as_mut() else {
             return;
         };
@@ -769,6 +775,7 @@ impl Navigator {
             },
             _ => None,
         };
+        task.points.extend(seen);
         task.views.push(View {
             heading: odom.pose.yaw,
             feature,
@@ -805,6 +812,57 @@ impl Navigator {
             }
         }
         (best - self.p.robot_front - self.p.obstacle_clearance).max(0.0)
+    }
+
+    /// The newest scan's returns in the odom frame, seen from `odom`.
+    fn scan_points_odom(&self, odom: &Odom) -> Vec<(f64, f64)> {
+        let Some((_, s)) = &self.scan else {
+            return Vec::new();
+        };
+        let (sy, cy) = odom.pose.yaw.sin_cos();
+        s.ranges
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &range)| {
+                let range = f64::from(range);
+                if !range.is_finite() || range < s.range_min || range > s.range_max {
+                    return None;
+                }
+                let a = s.angle_min + i as f64 * s.angle_increment + self.p.laser_yaw;
+                let x = self.p.laser_x + range * a.cos();
+                let y = self.p.laser_y + range * a.sin();
+                Some((odom.pose.x + cy * x - sy * y, odom.pose.y + sy * x + cy * y))
+            })
+            .collect()
+    }
+
+    /// The longest distance along `heading` (odom frame), at most `d`, whose end leaves room to
+    /// turn in place (the next panorama rotates there): no return of this panorama's scans or
+    /// the newest one within the footprint's circumradius plus `obstacle_clearance` of it. A
+    /// waypoint in a door frame or against a wall would leave the gate blocking every turn.
+    /// Steps back 0.1 m at a time; `d` itself when no shorter end is free either.
+    fn turnable_distance(&self, odom: &Odom, heading: f64, d: f64) -> f64 {
+        let r = self.p.robot_front.hypot(self.p.robot_half_width) + self.p.obstacle_clearance;
+        let mut points = self.scan_points_odom(odom);
+        if let Some(t) = &self.task {
+            points.extend_from_slice(&t.points);
+        }
+        if points.is_empty() {
+            return d;
+        }
+        let (sh, ch) = heading.sin_cos();
+        let clear = |t: f64| {
+            let (x, y) = (odom.pose.x + t * ch, odom.pose.y + t * sh);
+            points.iter().all(|&(px, py)| (px - x).hypot(py - y) > r)
+        };
+        let mut t = d;
+        while t >= self.p.min_waypoint_distance {
+            if clear(t) {
+                return t;
+            }
+            t -= 0.1;
+        }
+        d
     }
 
     fn decide(&mut self, now_ns: i64, out: &mut Outputs) {
@@ -888,11 +946,8 @@ impl Navigator {
         } else {
             headings
         };
-        let Some(task) = self.task.as_mut() else {
-            return;
-        };
         for (heading, view, free) in headings {
-            let d = free.min(self.p.max_waypoint_distance);
+            let d = self.turnable_distance(&odom, heading, free.min(self.p.max_waypoint_distance));
             if d >= self.p.min_waypoint_distance {
                 cands.push(Candidate {
                     heading,
@@ -904,6 +959,9 @@ impl Navigator {
             }
         }
         let t2 = watch(&self.stopwatch);
+        let Some(task) = self.task.as_mut() else {
+            return;
+        };
         let augmented = task
             .fine
             .as_ref()
@@ -1049,12 +1107,15 @@ impl Navigator {
         );
     }
 
-    /// The best goal-matching view of the panorama (see [`Self::approach_waypoint`]).
-    fn goal_view(&self) -> Option<&View> {
+    /// The best goal-matching view of the panorama and its cosine to the goal features; with
+    /// `free_only`, among the views not blocked within `goal_approach_standoff`.
+    fn goal_view(&self, free_only: bool) -> Option<(&View, f32)> {
         let task = self.task.as_ref()?;
         let goal: &[Vec<f32>] = task.fine.as_ref().map_or(&[], |f| &f.goal_features);
+        let standoff = self.p.goal_approach_standoff;
         task.views
             .iter()
+            .filter(|v| !free_only || v.free_m >= standoff)
             .filter_map(|v| {
                 let f = v.feature.as_deref()?;
                 let c = goal
@@ -1064,16 +1125,21 @@ impl Navigator {
                 c.is_finite().then_some((v, c))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(v, _)| v)
     }
 
-    /// Whether the best goal-matching view is blocked within `goal_approach_standoff` (only with
-    /// the final approach on).
+    /// Whether only views blocked within `goal_approach_standoff` match the goal (only with the
+    /// final approach on): the best goal-matching view is blocked and no free view reaches
+    /// `baseline_stop_threshold`.
     fn goal_view_blocked(&self) -> bool {
         let standoff = self.p.goal_approach_standoff;
         standoff > 0.0
             && self.p.goal_output != GoalOutput::Nav2
-            && self.goal_view().is_some_and(|v| v.free_m < standoff)
+            && self
+                .goal_view(false)
+                .is_some_and(|(v, _)| v.free_m < standoff)
+            && !self
+                .goal_view(true)
+                .is_some_and(|(_, c)| f64::from(c) >= self.p.baseline_stop_threshold)
     }
 
     /// The final approach after STOP: toward the panorama view that best matches the goal's
@@ -1086,7 +1152,12 @@ impl Navigator {
         if standoff <= 0.0 || self.p.goal_output == GoalOutput::Nav2 {
             return None;
         }
-        let best = self.goal_view();
+        // a free view that matches the goal well, else the best match (blocked: nothing to gain)
+        let best = self
+            .goal_view(true)
+            .filter(|&(_, c)| f64::from(c) >= self.p.baseline_stop_threshold)
+            .or_else(|| self.goal_view(false))
+            .map(|(v, _)| v);
         let (heading, free) = match best {
             Some(v) => (v.heading, v.free_m),
             None => (odom.pose.yaw, self.free_ahead(0.0)),

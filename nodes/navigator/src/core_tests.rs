@@ -700,3 +700,49 @@ fn stop_approaches_the_goal_looks_again_and_arrives() {
         s.nav.message()
     );
 }
+
+#[test]
+fn waypoints_end_where_the_robot_can_turn() {
+    let mut s = Sim::new(params(), vec![]);
+    s.run(0.2);
+    // one return 2.0 m ahead of base_footprint and 0.3 m to the left (a door jamb): an end
+    // within the footprint's circumradius (0.444 m) + clearance (0.1 m) of it is no waypoint
+    let (lx, ly): (f64, f64) = (2.0 - 0.285, 0.3);
+    let n = 425;
+    let inc = 3.7 / (n - 1) as f64;
+    let want = ly.atan2(lx);
+    let ranges: Vec<f32> = (0..n)
+        .map(|i| {
+            let a = -1.85 + i as f64 * inc;
+            if (a - want).abs() < inc / 2.0 {
+                lx.hypot(ly) as f32
+            } else {
+                f32::INFINITY
+            }
+        })
+        .collect();
+    s.feed(Input::Scan(ScanData {
+        angle_min: -1.85,
+        angle_increment: inc,
+        range_min: 0.05,
+        range_max: 12.0,
+        ranges,
+    }));
+    let odom = s.odom;
+    let r = 0.352f64.hypot(0.27) + 0.1;
+    let d = s.nav.turnable_distance(&odom, 0.0, 2.2);
+    // brute force: the first end (2.2, 2.1, ...) farther than r from the jamb
+    let mut t: f64 = 2.2;
+    while (2.0 - t).hypot(0.3) <= r {
+        t -= 0.1;
+    }
+    assert!((d - t).abs() < 1e-9, "{d} != {t}");
+    assert!(d < 2.0 - (r * r - 0.09f64).sqrt() && d > 1.0, "{d}");
+    // past the jamb by more than r: the end is free
+    assert_eq!(s.nav.turnable_distance(&odom, 0.0, 2.6), 2.6);
+    // nothing near the line: the whole distance
+    assert_eq!(
+        s.nav.turnable_distance(&odom, std::f64::consts::PI, 2.5),
+        2.5
+    );
+}
