@@ -1,7 +1,9 @@
 //! The Debian-only image: `scripts/rootfs-build` makes the root filesystem (mmdebstrap + our
 //! executables, params, KG, models, the office bag), and the executables run inside it (chroot):
 //! the collision gate replays the bundled bag with `params/leo.yaml`, `bag info` reads the result,
-//! and `bag record` / `bag play` round-trip a bag inside a private network namespace.
+//! the demo (`ste-vln`, the README's main job) reaches the water dispenser with the image's world,
+//! KG, params and models, and `bag record` / `bag play` round-trip a bag inside a private network
+//! namespace.
 //!
 //! It downloads Debian packages, so it runs only with `STE_ROOTFS_TEST=1` (and needs root for
 //! chroot, plus mmdebstrap). The other executables are copied when built (`cargo build -p
@@ -124,6 +126,33 @@ fn executables_run_inside_the_debian_root_filesystem() {
         ok(
             &chroot(&rootfs, &["navigator", "--help"]),
             "navigator --help inside the root filesystem",
+        );
+    }
+    // The demo (the README's main job) inside the image: its world, KG, params and models.
+    if rootfs.join("usr/local/bin/ste-vln").is_file()
+        && rootfs
+            .join("opt/ste-vln/models/efficientnet-lite0/model.onnx")
+            .is_file()
+    {
+        let o = Command::new("chroot")
+            .arg(&rootfs)
+            .args([
+                "sh",
+                "-c",
+                "cd /opt/ste-vln && ste-vln --world worlds/office.yaml --out /tmp/demo",
+            ])
+            .env_clear()
+            .env("PATH", "/usr/local/bin:/usr/bin:/bin:/usr/sbin:/sbin")
+            .env("STE_MODEL_DIR", "/opt/ste-vln/models/all-MiniLM-L6-v2")
+            .env("STE_VIEW_MODEL_DIR", "/opt/ste-vln/models")
+            .output()
+            .unwrap();
+        let out = ok(&o, "the demo (ste-vln) inside the root filesystem");
+        assert!(out.contains("result: SUCCESS"), "{out}");
+        assert!(rootfs.join("tmp/demo/demo.mcap").is_file(), "{out}");
+    } else {
+        panic!(
+            "the image lacks ste-vln or the models: build ste-vln and run scripts/fetch_models.sh"
         );
     }
     // DDS inside the image: play the gated bag while recording it, in a private namespace.
