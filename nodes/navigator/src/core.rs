@@ -1761,19 +1761,10 @@ fn knowledge_msg(
     }
 }
 
-/// Cosine similarity; 0 when either vector has zero norm or the lengths differ.
+/// Cosine similarity (ste-policy's, the baseline's own measure); 0 when the lengths differ.
 fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    if a.len() != b.len() {
-        return 0.0;
-    }
-    let (mut ab, mut aa, mut bb) = (0f32, 0f32, 0f32);
-    for (&x, &y) in a.iter().zip(b) {
-        ab += x * y;
-        aa += x * x;
-        bb += y * y;
-    }
-    if aa > 0.0 && bb > 0.0 {
-        ab / (aa.sqrt() * bb.sqrt())
+    if a.len() == b.len() {
+        ste_policy::baseline::cosine(a, b)
     } else {
         0.0
     }

@@ -12,8 +12,6 @@
 
 mod support;
 
-use std::process::Command;
-
 use support::*;
 
 /// One closed loop at a time: two of them on a 2-core machine would only measure the machine.
@@ -53,14 +51,7 @@ fn e2e(mode: &str) {
         .and_then(|d| d.parent())
         .map_or_else(std::env::temp_dir, |t| t.join("e2e_sim"))
         .join(mode);
-    let o = Command::new("unshare")
-        .args([
-            "-n",
-            "sh",
-            "-c",
-            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
-            "sh",
-        ])
+    let o = in_netns()
         .arg(py)
         .arg(repo_root().join("tests/oracles/e2e_sim.py"))
         .arg(sim)
@@ -69,7 +60,6 @@ fn e2e(mode: &str) {
         .arg(repo_root())
         .arg(&out_dir)
         .arg(mode)
-        .env_remove("ROS_DOMAIN_ID")
         .env("RUST_LOG", "info")
         .output()
         .expect("run tests/oracles/e2e_sim.py");

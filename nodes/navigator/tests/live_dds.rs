@@ -4,8 +4,6 @@
 
 mod support;
 
-use std::process::Command;
-
 use support::*;
 
 #[test]
@@ -15,20 +13,12 @@ fn live_instruction_to_motion_with_rclpy() {
         return;
     };
     let Some(()) = netns_ok() else { return };
-    let o = Command::new("unshare")
-        .args([
-            "-n",
-            "sh",
-            "-c",
-            "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
-            "sh",
-        ])
+    let o = in_netns()
         .arg(py)
         .arg(repo_root().join("tests/oracles/nav_live.py"))
         .arg(navigator_bin())
         .arg(repo_root().join("params/leo.yaml"))
         .arg(demo_kg())
-        .env_remove("ROS_DOMAIN_ID")
         .env("RUST_LOG", "info")
         .output()
         .unwrap();

@@ -364,3 +364,18 @@ pub fn real_feature_kg(out: &Path, encoder: &ste_infer::ViewEncoder) -> PathBuf 
     ste_kg::write_kg(&path, &data, &WriteOptions::default()).unwrap();
     path
 }
+
+/// `unshare -n` running `argv` (appended by the caller) in a fresh network namespace whose
+/// loopback carries multicast, without `ROS_DOMAIN_ID`: every DDS peer of a test starts here.
+pub fn in_netns() -> Command {
+    let mut c = Command::new("unshare");
+    c.args([
+        "-n",
+        "sh",
+        "-c",
+        "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"",
+        "sh",
+    ])
+    .env_remove("ROS_DOMAIN_ID");
+    c
+}
