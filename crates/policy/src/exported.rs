@@ -168,6 +168,9 @@ impl Policy for ExportedPolicy {
     fn view_dim(&self) -> usize {
         self.manifest.dims.d_view
     }
+    fn knowledge_use(&self) -> crate::manifest::KnowledgeUse {
+        self.manifest.knowledge_use()
+    }
     fn step(&self, step: &Step<'_>) -> Result<Scores, PolicyError> {
         let inputs = self.tensors(step)?;
         let c_rows = inputs[8].shape[1];

@@ -38,7 +38,7 @@ mod step;
 pub use baseline::{BaselineParams, KnowledgeBaseline};
 pub use error::PolicyError;
 pub use exported::ExportedPolicy;
-pub use manifest::{CONTRACT_VERSION, INPUT_NAMES, Manifest, OUTPUT_NAME};
+pub use manifest::{CONTRACT_VERSION, INPUT_NAMES, KnowledgeUse, Manifest, OUTPUT_NAME};
 pub use ste_infer::EngineKind;
 pub use step::{
     Action, Candidate, Knowledge, Panorama, Policy, Scores, Step, TokenEmbeddings, angle_gap,

@@ -168,6 +168,43 @@ impl Count {
     }
 }
 
+/// The knowledge a policy reads, as it was trained (the paper's ablation, Tables IV/V): the
+/// augmented instruction I′ₜ (text knowledge, `<EVENT>`/`<SCENE>`) or the plain one, and the
+/// retrieved video features F̂ₙ (visual knowledge, ASTFF) or n = 0. A runtime feeds a policy what
+/// it was trained on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KnowledgeUse {
+    /// I′ₜ augmented (else the plain instruction).
+    pub augmented_instruction: bool,
+    /// F̂ₙ (else knowledge off: n = 0).
+    pub retrieved_features: bool,
+}
+
+impl KnowledgeUse {
+    /// Both kinds of knowledge (`full`).
+    pub const FULL: KnowledgeUse = KnowledgeUse {
+        augmented_instruction: true,
+        retrieved_features: true,
+    };
+    /// The variant names of `weights.variant`.
+    pub const VARIANTS: [&'static str; 4] = ["full", "knowledge_off", "text_only", "visual_only"];
+
+    /// The knowledge of a `weights.variant` name.
+    pub fn from_variant(name: &str) -> Option<KnowledgeUse> {
+        let (a, r) = match name {
+            "full" => (true, true),
+            "knowledge_off" => (false, false),
+            "text_only" => (true, false),
+            "visual_only" => (false, true),
+            _ => return None,
+        };
+        Some(KnowledgeUse {
+            augmented_instruction: a,
+            retrieved_features: r,
+        })
+    }
+}
+
 /// The parsed manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -227,6 +264,16 @@ impl Manifest {
             .unwrap_or("")
     }
 
+    /// Which knowledge the weights were trained with: `weights.variant` (`full`, `knowledge_off`,
+    /// `text_only`, `visual_only`; absent: `full`). Checked at load.
+    pub fn knowledge_use(&self) -> KnowledgeUse {
+        self.weights
+            .get("variant")
+            .and_then(|v| v.as_str())
+            .and_then(KnowledgeUse::from_variant)
+            .unwrap_or(KnowledgeUse::FULL)
+    }
+
     /// The count axis `name` (present after validation).
     pub fn count(&self, name: &str) -> Count {
         self.counts.get(name).cloned().unwrap_or_default()
@@ -263,6 +310,16 @@ impl Manifest {
                     self.contract_version
                 ),
             );
+        }
+        match self.weights.get("variant") {
+            None => {}
+            Some(v) if v.as_str().and_then(KnowledgeUse::from_variant).is_some() => {}
+            Some(v) => {
+                return err(
+                    "weights.variant",
+                    format!("{v}: expected one of {:?}", KnowledgeUse::VARIANTS),
+                );
+            }
         }
         if self.model.file.is_empty()
             || self.model.file.contains('/')

@@ -225,6 +225,10 @@ pub trait Policy: Send + Sync {
     fn uses_instruction(&self) -> bool {
         true
     }
+    /// The knowledge it was trained with: feed I′ₜ or the plain instruction, F̂ₙ or n = 0.
+    fn knowledge_use(&self) -> crate::manifest::KnowledgeUse {
+        crate::manifest::KnowledgeUse::FULL
+    }
 
     /// Refuse a KG whose video features come from another encoder or have another dimension.
     fn check_kg(&self, kg: &Kg) -> Result<(), PolicyError> {
