@@ -15,7 +15,8 @@
 //!   synthetic video features) explores by free space and never stops.
 //! - [`PolicyAdapter::exported`]: [`ste_policy::ExportedPolicy`] (ONNX + manifest; ASTFF inside
 //!   the graph); the augmented instruction is encoded each decision with the text encoder the
-//!   retriever uses.
+//!   retriever uses. A policy trained without some knowledge (manifest `weights.variant`, the
+//!   ablation) gets the plain instruction or n = 0, as it was trained.
 
 use std::sync::Arc;
 
@@ -120,7 +121,9 @@ impl PolicyAdapter {
             headings,
             dim,
         };
-        let knowledge = match input.fine {
+        // feed the policy the knowledge it was trained with (manifest `weights.variant`)
+        let uses = self.inner.knowledge_use();
+        let knowledge = match input.fine.filter(|_| uses.retrieved_features) {
             Some(f) => Knowledge {
                 dim,
                 retrieved: rows(&f.hit_features, dim),
@@ -139,7 +142,12 @@ impl PolicyAdapter {
             .collect();
         let instruction = match (&self.text, self.inner.uses_instruction()) {
             (Some(enc), true) => {
-                TokenEmbeddings::encode(enc, input.augmented).map_err(|e| e.to_string())?
+                let text = if uses.augmented_instruction {
+                    input.augmented
+                } else {
+                    input.instruction
+                };
+                TokenEmbeddings::encode(enc, text).map_err(|e| e.to_string())?
             }
             (None, true) => {
                 return Err(format!(
@@ -420,5 +428,52 @@ mod tests {
             })
             .unwrap_err();
         assert!(e.contains("efficientnet-lite0"), "{e}");
+
+        // the same weights declared `knowledge_off` (manifest weights.variant): the adapter feeds
+        // the plain instruction and n = 0, as such a policy was trained
+        let dir = tempfile::tempdir().unwrap();
+        let mut m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&manifest).unwrap()).unwrap();
+        m["weights"]["variant"] = "knowledge_off".into();
+        let off_manifest = dir.path().join("off.manifest.json");
+        std::fs::write(&off_manifest, serde_json::to_vec(&m).unwrap()).unwrap();
+        std::fs::copy(
+            manifest.with_file_name("random_init.onnx"),
+            dir.path().join("random_init.onnx"),
+        )
+        .unwrap();
+        let off = ExportedPolicy::load(&off_manifest, ste_policy::EngineKind::Tract).unwrap();
+        let mut p = PolicyAdapter::exported(off, text.clone());
+        let got = p
+            .decide(&PolicyInput {
+                instruction: "find the water",
+                augmented,
+                views: &views,
+                heading: robot,
+                candidates: &cands,
+                fine: Some(&fine),
+                step: 2,
+            })
+            .unwrap();
+        let plain = TokenEmbeddings::encode(&text, "find the water").unwrap();
+        let want_off = own
+            .step(&Step {
+                instruction: &plain,
+                panorama: &pano,
+                knowledge: &Knowledge::off(dim),
+                candidates: &pc,
+            })
+            .unwrap();
+        for (a, b) in got
+            .iter()
+            .zip(want_off.candidates.iter().chain([&want_off.stop]))
+        {
+            assert!((a - b).abs() <= 1e-5, "{got:?} vs {want_off:?}");
+        }
+        // and it is not what the full knowledge gives (the test can tell them apart)
+        assert!(
+            got.iter().zip(&s).any(|(a, b)| (a - b).abs() > 1e-4),
+            "{got:?} vs {s:?}"
+        );
     }
 }
