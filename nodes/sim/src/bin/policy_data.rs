@@ -2,12 +2,12 @@
 //!
 //! Each episode is driven as a sequence of decisions on the simulator's free-space grid: at each stop the
 //! robot renders a panorama of `--views` camera views (ste-infer's view encoder), proposes `--candidates`
-//! waypoints at `--step` metres in evenly spaced directions (masked where the straight segment is not
-//! free), and the shortest-path expert labels the decision: STOP inside the goal region, else the
+//! waypoints in evenly spaced directions, each as far as the free space reaches up to `--step` metres (as
+//! the navigator proposes them; masked when shorter than 0.3 m), and the shortest-path expert labels the decision: STOP inside the goal region, else the
 //! candidate whose end is geodesically nearest the goal. Knowledge on: coarse retrieval from the office
 //! world's own YE-KG (built here from expert tours of other training episodes: an Event at each room change,
 //! a Scene on arriving in a room, their view features and MiniLM texts), fine retrieval at every decision
-//! with the forward view, augmentation `I <EVENT> … <SCENE> …`, MiniLM token embeddings.
+//! with the panorama's mean view feature (as the navigator), augmentation `I <EVENT> … <SCENE> …`, MiniLM token embeddings.
 //!
 //! Teacher forcing (no `--policy`): the expert's choice is followed. Relabelled rollouts (`--policy
 //! <manifest>`): the given exported policy's choice is followed and the expert's choice at each visited state
@@ -55,14 +55,14 @@ struct Args {
     /// train or val_unseen.
     #[arg(long, default_value = "train")]
     split: String,
-    /// Views per panorama.
-    #[arg(long, default_value_t = 8)]
+    /// Views per panorama (the navigator's `panorama_views`).
+    #[arg(long, default_value_t = 12)]
     views: usize,
-    /// Candidate directions per decision.
-    #[arg(long, default_value_t = 8)]
+    /// Candidate directions per decision (the navigator proposes one per view).
+    #[arg(long, default_value_t = 12)]
     candidates: usize,
-    /// Candidate distance, m.
-    #[arg(long, default_value_t = 1.0)]
+    /// Farthest candidate, m (the navigator's `max_waypoint_distance`).
+    #[arg(long, default_value_t = 3.0)]
     step: f64,
     /// Retrieved features n.
     #[arg(long, default_value_t = 3)]
@@ -105,19 +105,35 @@ impl Env {
             renderer,
         })
     }
-    fn free_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let k = (len / 0.05).ceil().max(1.0) as usize;
-        (0..=k).all(|i| {
-            let t = i as f64 / k as f64;
-            let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-            self.grid.cell(p).is_some_and(|c| self.grid.free(c))
-        })
+    /// How far from `p` along `heading` the robot can go (0.05 m steps, up to `max`), its end
+    /// `END_CLEARANCE` from the nearest obstacle.
+    fn free_distance(&self, p: [f64; 2], heading: f64, max: f64) -> f64 {
+        let (c, s) = (heading.cos(), heading.sin());
+        let mut best = 0.0;
+        let k = (max / 0.05).floor() as usize;
+        for i in 1..=k {
+            let d = i as f64 * 0.05;
+            let Some(cell) = self.grid.cell([p[0] + d * c, p[1] + d * s]) else {
+                break;
+            };
+            if !self.grid.free(cell) {
+                break;
+            }
+            if f64::from(self.grid.clearance[cell]) >= END_CLEARANCE {
+                best = d;
+            }
+        }
+        best
     }
     fn geodesic(&self, p: [f64; 2]) -> f64 {
         self.goal.distance(&self.world, &self.grid, p)
     }
 }
+
+/// The navigator's `min_waypoint_distance`.
+const MIN_DISTANCE: f64 = 0.3;
+/// Clearance at a candidate's end: the Leo's footprint circumradius plus some room to turn.
+const END_CLEARANCE: f64 = 0.55;
 
 fn camera(width: usize) -> CameraSpec {
     let d = CameraSpec::default();
@@ -178,14 +194,17 @@ fn wrap(a: f64) -> f64 {
     if r > std::f64::consts::PI { r - t } else { r }
 }
 
-/// The candidates at (x, y, yaw) and the expert's label (C = STOP).
+/// The candidates at (x, y, yaw) and the expert's label (C = STOP). Like the navigator's: one per
+/// direction, as far as the free space reaches up to `max_distance` (ends kept `END_CLEARANCE` from
+/// obstacles so the robot can turn there), valid from `MIN_DISTANCE` on; the label is the valid
+/// candidate whose end is geodesically nearest the goal.
 fn decide(
     env: &Env,
     x: f64,
     y: f64,
     yaw: f64,
     c: usize,
-    step: f64,
+    max_distance: f64,
 ) -> (Vec<Candidate>, Vec<bool>, usize) {
     let mut cands = Vec::with_capacity(c);
     let mut valid = Vec::with_capacity(c);
@@ -193,15 +212,15 @@ fn decide(
     for j in 0..c {
         let h = wrap(j as f64 * std::f64::consts::TAU / c as f64);
         let a = yaw + h;
-        let end = [x + step * a.cos(), y + step * a.sin()];
-        let ok = env.free_segment([x, y], end);
+        let d = env.free_distance([x, y], a, max_distance);
+        let ok = d >= MIN_DISTANCE;
         cands.push(Candidate {
             heading: h as f32,
-            distance: step as f32,
+            distance: d.max(MIN_DISTANCE) as f32,
         });
         valid.push(ok);
         if ok {
-            let g = env.geodesic(end);
+            let g = env.geodesic([x + d * a.cos(), y + d * a.sin()]);
             if g < best.0 {
                 best = (g, j);
             }
@@ -246,8 +265,9 @@ fn build_kg(
             }
             let h = f64::from(cands[label].heading);
             yaw = wrap(yaw + h);
-            x += args.step * yaw.cos();
-            y += args.step * yaw.sin();
+            let d = f64::from(cands[label].distance);
+            x += d * yaw.cos();
+            y += d * yaw.sin();
             let now = room_of(x, y);
             if now.is_some() && now != room {
                 let src = room.clone().unwrap_or_else(|| "corridor".into());
@@ -445,8 +465,14 @@ fn main() -> Result<()> {
         let mut stopped = false;
         for _ in 0..args.max_decisions {
             let pano = panorama(&env, &enc, &cam, x, y, yaw, args.views)?;
-            let fwd = pano.forward().unwrap_or(0);
-            let res = fine(&kg, &sub, pano.view(fwd), args.n)?;
+            // fine retrieval with the panorama's mean feature, as the navigator queries it
+            let mut mean = vec![0f32; pano.dim];
+            for i in 0..pano.views() {
+                for (m, x) in mean.iter_mut().zip(pano.view(i)) {
+                    *m += x / pano.views() as f32;
+                }
+            }
+            let res = fine(&kg, &sub, &mean, args.n)?;
             let know = Knowledge::from_fine(&kg, &res, &goal)?;
             let ranked: Vec<u32> = res
                 .hits
@@ -483,14 +509,8 @@ fn main() -> Result<()> {
                 None => label,
                 Some(p) => {
                     // Feed what the policy was trained on (its manifest's weights.variant).
-                    let variant = p
-                        .manifest()
-                        .weights
-                        .get("variant")
-                        .and_then(|v| v.as_str())
-                        .unwrap_or("full");
-                    let aug_on = matches!(variant, "full" | "text_only");
-                    let know_on = matches!(variant, "full" | "visual_only");
+                    let uses = p.knowledge_use();
+                    let (aug_on, know_on) = (uses.augmented_instruction, uses.retrieved_features);
                     let instr = &texts[if aug_on { aug } else { plain } as usize];
                     let off = Knowledge::off(know.dim);
                     let k = if know_on { &know } else { &off };
@@ -518,8 +538,9 @@ fn main() -> Result<()> {
             }
             let h = f64::from(cands[chosen].heading);
             yaw = wrap(yaw + h);
-            x += args.step * yaw.cos();
-            y += args.step * yaw.sin();
+            let d = f64::from(cands[chosen].distance);
+            x += d * yaw.cos();
+            y += d * yaw.sin();
         }
         let ok = stopped && env.goal.reached(&env.world, [x, y]);
         successes += usize::from(ok);
