@@ -50,8 +50,15 @@ fn tensor(v: &Value) -> Tensor {
     Tensor::f32(shape, data)
 }
 
-fn cases() -> Vec<Case> {
-    let p = models().join(format!("{STEM}.parity.json"));
+/// The trained office policy (training/run.sh), committed under data/office_policy/.
+fn trained_manifest() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/office_policy/policy_full.manifest.json")
+}
+
+/// The parity vectors next to a manifest (`STEM.manifest.json` → `STEM.parity.json`).
+fn cases(manifest: &Path) -> Vec<Case> {
+    let name = manifest.file_name().unwrap().to_str().unwrap();
+    let p = manifest.with_file_name(name.replace(".manifest.json", ".parity.json"));
     let j: Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
     let tol = j["tolerance"].as_f64().unwrap() as f32;
     j["cases"]
@@ -78,9 +85,9 @@ fn max_err(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-fn parity(engine: EngineKind) {
-    let p = ExportedPolicy::load(&manifest_path(), engine).unwrap();
-    let cases = cases();
+fn parity(manifest: &Path, engine: EngineKind) {
+    let p = ExportedPolicy::load(manifest, engine).unwrap();
+    let cases = cases(manifest);
     assert!(cases.len() >= 4);
     for c in &cases {
         let got = p.run_raw(&c.inputs).unwrap();
@@ -93,7 +100,22 @@ fn parity(engine: EngineKind) {
 
 #[test]
 fn parity_tract_matches_the_reference_vectors() {
-    parity(EngineKind::Tract);
+    parity(&manifest_path(), EngineKind::Tract);
+}
+
+#[test]
+fn the_trained_office_policy_matches_its_reference_vectors_and_says_it_is_trained() {
+    parity(&trained_manifest(), EngineKind::Tract);
+    let m = Manifest::load(&trained_manifest()).unwrap();
+    assert_eq!(m.weights["provenance"], "trained");
+    assert_eq!(m.weights["variant"], "full");
+    assert!(m.weights["data_sha256"].as_str().unwrap().len() == 64);
+    assert!(
+        m.weights["command"]
+            .as_str()
+            .unwrap()
+            .contains("ste_policy.train")
+    );
 }
 
 #[cfg(feature = "ort")]
@@ -107,7 +129,8 @@ fn parity_ort_matches_the_reference_vectors() {
         println!("SKIP: ORT_DYLIB_PATH unset (libonnxruntime.so from the onnxruntime wheel)");
         return;
     }
-    parity(EngineKind::Ort);
+    parity(&manifest_path(), EngineKind::Ort);
+    parity(&trained_manifest(), EngineKind::Ort);
 }
 
 /// Rebuild a Step from a batch-1 parity case (headings back to radians, masks to counts).
@@ -146,7 +169,7 @@ fn step_through_the_trait_matches_the_reference() {
     let policy: &dyn Policy = &p;
     assert_eq!(policy.view_encoder(), "efficientnet-lite0");
     assert_eq!(policy.view_dim(), 1280);
-    for c in cases() {
+    for c in cases(&manifest_path()) {
         let (instr, pano, k, cands) = step_parts(&c);
         let s = policy
             .step(&Step {
@@ -172,7 +195,7 @@ fn step_through_the_trait_matches_the_reference() {
 #[test]
 fn no_candidate_leaves_only_stop() {
     let p = ExportedPolicy::load(&manifest_path(), EngineKind::Tract).unwrap();
-    let c = &cases()[0];
+    let c = &cases(&manifest_path())[0];
     let (instr, pano, k, _) = step_parts(c);
     let s = p
         .step(&Step {
@@ -447,7 +470,7 @@ fn malformed_or_lying_manifests_are_refused_naming_the_field() {
 #[test]
 fn bad_step_inputs_are_typed_errors() {
     let p = ExportedPolicy::load(&manifest_path(), EngineKind::Tract).unwrap();
-    let c = &cases()[0];
+    let c = &cases(&manifest_path())[0];
     let (instr, pano, k, cands) = step_parts(c);
     let run = |instr: &TokenEmbeddings, pano: &Panorama, k: &Knowledge, cands: &[Candidate]| {
         p.step(&Step {
@@ -537,16 +560,54 @@ fn onnxruntime_oracle_matches_the_reference_vectors() {
         println!("SKIP: python oracle venv absent at {}", py.display());
         return;
     }
-    let out = std::process::Command::new(py)
-        .arg(root.join("tests/oracles/policy_parity_ort.py"))
-        .arg(manifest_path())
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    for manifest in [manifest_path(), trained_manifest()] {
+        let out = std::process::Command::new(&py)
+            .arg(root.join("tests/oracles/policy_parity_ort.py"))
+            .arg(&manifest)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{}: {text}{}",
+            manifest.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            text.contains("ok: 4 cases"),
+            "{}: {text}",
+            manifest.display()
+        );
+    }
+}
+
+#[test]
+fn weights_variant_says_what_knowledge_to_feed_and_a_lie_is_refused() {
+    use ste_policy::KnowledgeUse;
+    // the committed random-init model has no variant: both kinds of knowledge
+    let p = ExportedPolicy::load(&manifest_path(), EngineKind::Tract).unwrap();
+    assert_eq!(p.knowledge_use(), KnowledgeUse::FULL);
+    for (variant, aug, retrieved) in [
+        ("full", true, true),
+        ("knowledge_off", false, false),
+        ("text_only", true, false),
+        ("visual_only", false, true),
+    ] {
+        let mut m = manifest_json();
+        m["weights"]["variant"] = variant.into();
+        let p = load_with(&m, &onnx_bytes()).unwrap();
+        let u = p.knowledge_use();
+        assert_eq!(
+            (u.augmented_instruction, u.retrieved_features),
+            (aug, retrieved),
+            "{variant}"
+        );
+    }
+    let mut m = manifest_json();
+    m["weights"]["variant"] = "vision_only".into();
+    let e = load_with(&m, &onnx_bytes()).unwrap_err().to_string();
     assert!(
-        out.status.success(),
-        "{text}{}",
-        String::from_utf8_lossy(&out.stderr)
+        e.contains("weights.variant") && e.contains("vision_only"),
+        "{e}"
     );
-    assert!(text.contains("ok: 4 cases"), "{text}");
 }
