@@ -11,7 +11,9 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use ste_infer::{EncoderOptions, EngineKind, TextEncoder};
+use ste_infer::{
+    EncoderOptions, EngineKind, TextEncoder, ViewEncoder, ViewEncoderOptions, ViewModel,
+};
 use ste_kg::{CoarseParams, Kg, Mix, Search, WriteOptions, augment, coarse, fine, synth, write_kg};
 use ste_policy::{
     BaselineParams, Candidate, ExportedPolicy, Knowledge, KnowledgeBaseline, Panorama, Policy,
@@ -190,6 +192,37 @@ fn main() -> anyhow::Result<()> {
                 (TokenEmbeddings::new(vec![0.01; 60 * 384], 60, 384)?, None)
             }
         };
+        // The views: one 640×480 colour image (the D435's) through the view encoder, resize and
+        // normalisation included; on the robot they are encoded at capture, before the decision.
+        let view_opts = ViewEncoderOptions {
+            model: ViewModel::EfficientNetLite0,
+            engine,
+            ..Default::default()
+        };
+        match ViewEncoder::load_with(&ViewModel::EfficientNetLite0.default_dir(), &view_opts) {
+            Ok(venc) => {
+                let (w, h) = (640, 480);
+                let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 251) as u8).collect();
+                let f = venc.encode(w, h, &rgb)?;
+                assert_eq!(
+                    f.len(),
+                    d_view,
+                    "the view encoder gives the policy's d_view"
+                );
+                let ms = row(
+                    &format!("[{engine}] encode 1 view (640x480, EfficientNet-Lite0)"),
+                    time(iters / 5 + 1, || {
+                        std::hint::black_box(venc.encode(w, h, &rgb).expect("view"));
+                    }),
+                );
+                println!(
+                    "| [{engine}] encode the panorama ({VIEWS} views, at capture) | {:>5} | {:>9.3} |           |           |",
+                    "-",
+                    ms * VIEWS as f64
+                );
+            }
+            Err(e) => println!("| [{engine}] encode views: SKIP ({e}) |"),
+        }
         let step = Step {
             instruction: &instr,
             panorama: &pano,
@@ -199,7 +232,14 @@ fn main() -> anyhow::Result<()> {
         for m in &manifests {
             let p = ExportedPolicy::load(m, engine)?;
             let d = p.manifest().dims;
-            let label = format!("[{engine}] policy forward (d={}, H={})", d.d_model, d.heads);
+            let stem = m
+                .file_name()
+                .and_then(|n| n.to_str())
+                .map_or("?", |n| n.trim_end_matches(".manifest.json"));
+            let label = format!(
+                "[{engine}] policy forward {stem} (d={}, H={})",
+                d.d_model, d.heads
+            );
             let pol_ms = row(
                 &label,
                 time(iters, || {
@@ -208,8 +248,7 @@ fn main() -> anyhow::Result<()> {
             );
             if let Some(t) = text_ms {
                 println!(
-                    "| [{engine}] DECISION = I'_t + fine + knowledge + forward (d={}) | {:>5} | {:>9.3} |           |           |",
-                    d.d_model,
+                    "| [{engine}] DECISION = I'_t + fine + knowledge + forward {stem} | {:>5} | {:>9.3} |           |           |",
                     "-",
                     t + fine_ms + know_ms + pol_ms
                 );
