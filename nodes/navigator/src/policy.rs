@@ -352,17 +352,17 @@ mod tests {
         };
         let cands = [cand(3.0, 1.5, 0), cand(3.9, 2.5, 1), cand(2.1, 0.8, 2)];
         let augmented = "find the water <EVENT> walk into the kitchen with the fridge";
-        let s = p
-            .decide(&PolicyInput {
-                instruction: "find the water",
-                augmented,
-                views: &views,
-                heading: robot,
-                candidates: &cands,
-                fine: Some(&fine),
-                step: 0,
-            })
-            .unwrap();
+        // the one input both policies below decide on
+        let input = || PolicyInput {
+            instruction: "find the water",
+            augmented,
+            views: &views,
+            heading: robot,
+            candidates: &cands,
+            fine: Some(&fine),
+            step: 0,
+        };
+        let s = p.decide(&input()).unwrap();
         assert_eq!(s.len(), 4);
         let rel = |h: f64| {
             let mut r = (h - robot) % std::f64::consts::TAU;
@@ -444,17 +444,7 @@ mod tests {
         .unwrap();
         let off = ExportedPolicy::load(&off_manifest, ste_policy::EngineKind::Tract).unwrap();
         let mut p = PolicyAdapter::exported(off, text.clone());
-        let got = p
-            .decide(&PolicyInput {
-                instruction: "find the water",
-                augmented,
-                views: &views,
-                heading: robot,
-                candidates: &cands,
-                fine: Some(&fine),
-                step: 2,
-            })
-            .unwrap();
+        let got = p.decide(&input()).unwrap();
         let plain = TokenEmbeddings::encode(&text, "find the water").unwrap();
         let want_off = own
             .step(&Step {
