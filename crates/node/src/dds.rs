@@ -28,6 +28,7 @@ use ste_msgs::std_msgs::Header;
 use crate::args::RosArgs;
 use crate::params::{ParamDecl, ParamError, ParamStore, ParamValue, Range};
 use crate::qos::{Direction, Qos, QosError, QosPreset};
+use crate::time::ClockHistory;
 
 /// Errors of the DDS transport.
 #[derive(Debug, thiserror::Error)]
@@ -147,9 +148,26 @@ impl<M: RosMessage + DeserializeOwned> Subscription<M> {
     }
     /// Wait for the next well-formed message.
     pub async fn next(&self) -> M {
+        self.next_stamped().await.0
+    }
+    /// Wait for the next well-formed message, with its DDS source timestamp (the publisher's
+    /// system clock, ns; `None` when the publisher sent none).
+    pub async fn next_stamped(&self) -> (M, Option<i64>) {
         loop {
             match self.inner.async_take().await {
-                Ok((m, _)) => return m,
+                Ok((m, info)) => return (m, info.source_timestamp().map(|t| t.to_nanos())),
+                Err(e) => self.count_bad(&e),
+            }
+        }
+    }
+    /// [`Subscription::try_take`] with the DDS source timestamp.
+    pub fn try_take_stamped(&self) -> Option<(M, Option<i64>)> {
+        loop {
+            match self.inner.take() {
+                Ok(Some((m, info))) => {
+                    return Some((m, info.source_timestamp().map(|t| t.to_nanos())));
+                }
+                Ok(None) => return None,
                 Err(e) => self.count_bad(&e),
             }
         }
@@ -246,6 +264,17 @@ pub fn time_ns(t: &RosTime) -> i64 {
     i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
 }
 
+/// Store a `/clock` sample as the node's sim time and in its history (keyed by the source
+/// timestamp, or the arrival time when the publisher sent none).
+fn apply_clock(sim: &AtomicI64, history: &Mutex<ClockHistory>, m: &Clock, src: Option<i64>) {
+    let v = time_ns(&m.clock);
+    sim.store(v, Ordering::Relaxed);
+    history
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .push(src.unwrap_or_else(crate::time::wall_ns), v);
+}
+
 struct ParamServers {
     get: ros2_client::Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
     types: ros2_client::Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
@@ -269,6 +298,8 @@ pub struct RosNode {
     params: Arc<Mutex<ParamStore>>,
     malformed: Arc<AtomicU64>,
     sim_time: Arc<AtomicI64>,
+    /// `/clock` samples by source timestamp (see [`ClockHistory`]).
+    clock_history: Arc<Mutex<ClockHistory>>,
     use_sim_time: Arc<AtomicBool>,
     servers: Option<ParamServers>,
     clock: Option<Arc<Subscription<Clock>>>,
@@ -396,6 +427,7 @@ impl RosNode {
             params: Arc::new(Mutex::new(params)),
             malformed: Arc::new(AtomicU64::new(0)),
             sim_time: Arc::new(AtomicI64::new(0)),
+            clock_history: Arc::default(),
             use_sim_time: Arc::new(AtomicBool::new(use_sim)),
             servers: None,
             clock: None,
@@ -407,7 +439,15 @@ impl RosNode {
         };
         me.servers = Some(me.create_param_servers()?);
         me.clock = Some(Arc::new(
-            me.subscription_qos::<Clock>("/clock", QosPreset::SensorData.qos())?,
+            // best effort as rclcpp's ClockQoS, but deep: every sample goes into the clock
+            // history, also when the background thread is slow to take them
+            me.subscription_qos::<Clock>(
+                "/clock",
+                Qos {
+                    depth: Some(1000),
+                    ..QosPreset::SensorData.qos()
+                },
+            )?,
         ));
         let rosout_qos = Qos {
             reliable: true,
@@ -521,12 +561,27 @@ impl RosNode {
     pub fn sim_clock_sync(&self) -> Option<impl Fn() + Send + 'static> {
         let sub = self.clock.clone()?;
         let sim = self.sim_time.clone();
+        let history = self.clock_history.clone();
         self.use_sim_time
             .load(Ordering::Relaxed)
             .then_some(move || {
-                while let Some(m) = sub.try_take() {
-                    sim.store(time_ns(&m.clock), Ordering::Relaxed);
+                while let Some((m, src)) = sub.try_take_stamped() {
+                    apply_clock(&sim, &history, &m, src);
                 }
+            })
+    }
+    /// Under `use_sim_time`: the `/clock` value that was current when a message with this DDS
+    /// source timestamp was published ([`ClockHistory::at`]), for a driver that times each
+    /// input by its publication rather than its arrival.
+    pub fn sim_clock_at(&self) -> Option<impl Fn(i64) -> Option<i64> + Send + 'static> {
+        let history = self.clock_history.clone();
+        self.use_sim_time
+            .load(Ordering::Relaxed)
+            .then_some(move |src: i64| {
+                history
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .at(src)
             })
     }
     /// A clock closure for drivers and the tracing bridge.
@@ -666,6 +721,7 @@ impl RosNode {
         let changes = self.param_changes.0.clone();
         let validator = self.validator.clone();
         let sim = self.sim_time.clone();
+        let clock_history = self.clock_history.clone();
         let use_sim = self.use_sim_time.clone();
         let fqn = self.fully_qualified_name();
         let h = std::thread::Builder::new()
@@ -682,6 +738,7 @@ impl RosNode {
                     changes,
                     validator,
                     sim,
+                    clock_history,
                     use_sim,
                     fqn,
                 }))
@@ -722,6 +779,7 @@ struct BgTask {
     changes: async_channel::Sender<(String, ParamValue)>,
     validator: SharedValidator,
     sim: Arc<AtomicI64>,
+    clock_history: Arc<Mutex<ClockHistory>>,
     use_sim: Arc<AtomicBool>,
     fqn: String,
 }
@@ -803,6 +861,7 @@ async fn background(t: BgTask) {
             changes,
             validator,
             sim,
+            clock_history,
             use_sim,
             fqn,
         } = t;
@@ -821,6 +880,7 @@ async fn background(t: BgTask) {
                     use_sim,
                 },
                 sim,
+                clock_history,
                 fqn,
             },
         )
@@ -838,8 +898,8 @@ async fn background(t: BgTask) {
     let clock_fut = async {
         match &t.clock {
             Some(c) => loop {
-                let m = c.next().await;
-                t.sim.store(time_ns(&m.clock), Ordering::Relaxed);
+                let (m, src) = c.next_stamped().await;
+                apply_clock(&t.sim, &t.clock_history, &m, src);
             },
             None => futures::future::pending::<()>().await,
         }
@@ -892,6 +952,7 @@ struct BgTask2 {
     stop_rx: async_channel::Receiver<()>,
     inner: BgTaskState,
     sim: Arc<AtomicI64>,
+    clock_history: Arc<Mutex<ClockHistory>>,
     fqn: String,
 }
 

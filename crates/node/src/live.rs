@@ -158,6 +158,9 @@ pub fn run<N: NodeCodec>(args: RosArgs) -> anyhow::Result<()> {
     if let Some(sync) = node.sim_clock_sync() {
         driver.sim_clock_sync(sync);
     }
+    if let Some(at) = node.sim_clock_at() {
+        driver.sim_clock_at(at);
+    }
     for t in wiring.timers {
         match &sim {
             Some(s) => driver.sim_timer(t.period, s.clone(), t.make),

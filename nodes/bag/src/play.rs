@@ -236,9 +236,12 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
     }
     let clock = match a.clock.or(a.clock_topics_all.then_some(0.0)) {
         Some(_) => {
+            // best effort as rosbag2's ClockQoS, but not depth 1: RustDDS sends a sample from
+            // the writer's history after write() returns, so with depth 1 a /clock sample written
+            // just before the next one (a message's time right after a periodic tick) was lost
             let q = QosProfile {
                 history: "keep_last".into(),
-                depth: 1,
+                depth: 100,
                 ..QosProfile::best_effort()
             };
             Some(rawdds::create_writer(
@@ -328,7 +331,10 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
                             // never past the next message's time: /clock stays monotonic
                             bag_ns = bag_ns.min(m.log_time_ns);
                         }
-                        if let Err(e) = c.write(RawCdr(clock_cdr(bag_ns)), None) {
+                        if let Err(e) = c.write(
+                            RawCdr(clock_cdr(bag_ns)),
+                            Some(rawdds::timestamp_from_ns(rawdds::now_ns())),
+                        ) {
                             tracing::warn!(error = ?e, "publishing /clock failed");
                         }
                         next_clock = Some(tick + period);
@@ -351,7 +357,12 @@ pub fn run(a: &PlayArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
             };
             if a.clock_topics_all
                 && let Some(c) = &clock
-                && let Err(e) = c.write(RawCdr(clock_cdr(m.log_time_ns)), None)
+                && let Err(e) = c.write(
+                    RawCdr(clock_cdr(m.log_time_ns)),
+                    // a source timestamp, as every rmw sends: a node under sim time times the
+                    // message that follows by this sample (ste-node's ClockHistory)
+                    Some(rawdds::timestamp_from_ns(rawdds::now_ns())),
+                )
             {
                 tracing::warn!(error = ?e, "publishing /clock failed");
             }

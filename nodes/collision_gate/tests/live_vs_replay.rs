@@ -12,16 +12,13 @@
 //! `cmd_vel_in` must be that command's velocity; replay's stamp is the log time, live's the sim
 //! clock when the gate handled it (printed: how far from the log time).
 //!
-//! Status (2026-12-17): **ignored, it fails**; run it with `-- --ignored`. Five runs on a loaded
-//! 2-core machine gave 14–34 of 451 commands decided differently, all `speed_limit` ↔
-//! `obstacle_ahead` at the braking limit (3.6–8 s, the robot held 0.23 m from the box) plus one
-//! at 22.27 s; 343 of 451 commands were handled live at exactly their log time. Cause found: at
-//! the 0.2 s instants where a command, a control tick and the next `/odom` (1 ms later) meet, the
-//! reliable `/cmd_vel_nav` sample reached the gate after the best-effort `/odom` (and its
-//! `/clock`) published 1 ms after it, so live handled tick, odometry, then the command; the
-//! acceleration-limit state differs by ~1e-4 m/s and flips later decisions at the limit. DDS
-//! keeps no order across topics; what is left is to find why the reliable sample is ~1 ms late
-//! (the player's reliable writer or RustDDS) or to order inputs by their `/clock` sample.
+//! Why it holds although DDS keeps no order across topics: under `use_sim_time` the live driver
+//! times each input by the `/clock` sample its publisher sent before it (the DDS source
+//! timestamps of both; `ste_node::time::ClockHistory`) and handles inputs and ticks in that order
+//! after a 20 ms window (`ste_node::driver::SIM_REORDER_WINDOW_NS`). Before that, 14–34 of 451
+//! commands differed: a reliable `/cmd_vel_nav` sample could reach the gate after the best-effort
+//! `/odom` published 1 ms after it, and the player's depth-1 `/clock` writer lost samples written
+//! back to back. In the runs here every command was then handled live at exactly its log time.
 //!
 //! Needs the `bag` binary next to `collision_gate` (`cargo build -p bag`; `cargo test
 //! --workspace` builds it) or at `STE_BAG_BIN`, the oracle venv (`STE_PYTHON`, default
@@ -237,7 +234,6 @@ fn live_states(bag_bin: &Path, bag: &Path) -> Option<(Vec<(Decision, f64)>, Stri
 }
 
 #[test]
-#[ignore = "fails: 14-34 of 451 commands differ (cross-topic DDS order at 0.2 s ties; see the module doc)"]
 fn live_gate_on_the_played_office_bag_decides_every_command_as_replay() {
     let Some(bag_bin) = bag_binary() else {
         return;
