@@ -53,6 +53,9 @@ def main():
 
     node.create_subscription(kind, "/cmd_vel", on_cmd, rel)
     extra = ["-p", "enable_stamped_cmd_vel:=true"] if stamped else []
+    # a per-run iceoryx2 service: shared memory is not private to the network namespace, and a
+    # navigator of a test running beside this one would otherwise steer this gate
+    extra += ["-p", f"navigator_intent_service:=ste_vln/test_{os.getpid()}"]
     p = subprocess.Popen([gate, "--ros-args", "--params-file", params] + extra, stderr=sys.stderr)
     try:
         cmd = kind()

@@ -8,8 +8,9 @@ With a clear scan and a 0.2 m/s command the gate passes 0.2 m/s. A real rclpy pa
 - sets footprint_padding to -1: successful false, the reason names footprint_padding;
   the applied limit is still 0.1 m/s afterwards (nothing half-applied).
 """
-import sys
+import os
 import subprocess
+import sys
 import time
 
 import rclpy
@@ -47,7 +48,10 @@ def main():
     client = node.create_client(SetParameters, "/collision_gate/set_parameters")
     # no acceleration limit in the way: each output is the limit itself
     p = subprocess.Popen([gate, "--ros-args", "--params-file", params,
-                          "-p", "max_accel:=[100.0, 0.0, 100.0]"], stderr=sys.stderr)
+                          "-p", "max_accel:=[100.0, 0.0, 100.0]",
+                          # per run: shared memory is not private to the network namespace
+                          "-p", f"navigator_intent_service:=ste_vln/test_{os.getpid()}"],
+                         stderr=sys.stderr)
     try:
         cmd = Twist()
         cmd.linear.x = 0.2

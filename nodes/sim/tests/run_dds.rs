@@ -109,7 +109,6 @@ fn office() -> PathBuf {
 /// network namespace. 0.25 m/s forward toward the corridor's east wall, 2.1 m ahead: the gate
 /// passes it, then stops the robot before contact; 0 collisions in the summary.
 #[test]
-#[ignore = "passes alone (3 of 3, 27 s) but timed out waiting for the gate to pass 0.25 m/s in 2 of 2 full `scripts/test` runs, cause not found yet; run with `cargo test -p sim --test run_dds -- --include-ignored`. The navigator end-to-end test covers sim run + the real gate"]
 fn gate_stops_the_simulated_leo_before_the_wall() {
     let Some(gate) = gate() else { return };
     let dir = tempfile::tempdir().expect("tempdir");

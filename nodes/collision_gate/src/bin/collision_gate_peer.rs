@@ -218,6 +218,12 @@ fn bench(args: RosArgs) -> Result<()> {
         .get(4)
         .map_or(Ok(720), |s| s.parse())
         .context("beams")?;
+    // the intent receiver stays open, on a service of this run: shared memory is not private to
+    // a network namespace, and a navigator running beside the benchmark would steer its gate
+    let service = format!(
+        "navigator_intent_service:=ste_vln/bench_{}",
+        std::process::id()
+    );
     let gate = Kill(
         Command::new(gate_bin)
             .args([
@@ -228,6 +234,8 @@ fn bench(args: RosArgs) -> Result<()> {
                 "enable_stamped_cmd_vel:=true",
                 "-p",
                 "max_accel:=[1000000.0, 0.0, 1000000.0]",
+                "-p",
+                &service,
                 "--log-level",
                 "error",
             ])
