@@ -20,6 +20,7 @@ collision_gate:
     teleop_timeout: 0.5                 # s
     navigator_timeout: 0.5              # s; silent navigator -> zero (<= cmd_vel_timeout)
     require_navigator: false
+    autostart: true                     # false: a managed node, unconfigured (zero) until a lifecycle manager activates it
     # Leo rectangle 0.704 x 0.540 m centred on base_footprint, [x1, y1, x2, y2, ...]
     footprint: [0.352, 0.27, -0.352, 0.27, -0.352, -0.27, 0.352, -0.27]
     footprint_padding: 0.05             # m; >= half a cell diagonal (0.0354 for 5 cm cells)
@@ -66,6 +67,7 @@ navigator:
     diagnostics_topic: "diagnostics"
     cmd_vel_topic: "cmd_vel_nav"        # copy of the intent for Nav2's collision_monitor users
     publish_cmd_vel: false
+    autostart: true                     # false: a managed node, unconfigured (no instruction taken) until a lifecycle manager activates it
     action_name: "navigate_instruction"
     goal_output: "intent"               # intent: drive through collision_gate; nav2: NavigateToPose goals
     nav2_action_name: "navigate_to_pose"

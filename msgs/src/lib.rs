@@ -43,6 +43,7 @@ pub mod cdr;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod json_text;
+pub mod lifecycle_msgs;
 pub mod nav_msgs;
 pub mod random;
 pub mod rcl_interfaces;
@@ -135,7 +136,11 @@ macro_rules! for_each_message_type {
             $crate::ste_vln_msgs::KnowledgeEvent,
             $crate::ste_vln_msgs::RetrievedKnowledge,
             $crate::ste_vln_msgs::GateState,
-            $crate::ste_vln_msgs::NavigatorIntent
+            $crate::ste_vln_msgs::NavigatorIntent,
+            $crate::lifecycle_msgs::State,
+            $crate::lifecycle_msgs::Transition,
+            $crate::lifecycle_msgs::TransitionDescription,
+            $crate::lifecycle_msgs::TransitionEvent
         )
     };
 }

@@ -88,6 +88,13 @@ pub enum GateInput {
     Tick,
     /// The node is shutting down: publish zero.
     Shutdown,
+    /// The node's lifecycle state changed (managed node): zero unless active.
+    Lifecycle {
+        /// The state is `active`.
+        active: bool,
+        /// The state's label (`unconfigured`, `inactive`, `active`, `finalized`).
+        label: &'static str,
+    },
 }
 
 /// What the gate did to the command (Nav2 `action_type` plus `Pass`).
@@ -146,6 +153,8 @@ pub enum GateReason {
     BlindSectorReverse,
     /// Shutting down.
     Shutdown,
+    /// The managed node is not active (lifecycle).
+    Inactive,
 }
 
 impl GateReason {
@@ -170,6 +179,7 @@ impl GateReason {
             GateReason::SpeedLimit => "speed_limit",
             GateReason::BlindSectorReverse => "blind_sector_reverse",
             GateReason::Shutdown => "shutdown",
+            GateReason::Inactive => "inactive",
         }
     }
 
@@ -397,6 +407,8 @@ pub struct CollisionGate {
     last_output_at: Option<Time>,
     last_grid_at: Option<Time>,
     shutdown: bool,
+    /// The lifecycle state's label when not active (`None`: active, as unmanaged).
+    inactive: Option<&'static str>,
     points_odom: Vec<Vec2>,
     points_base: Vec<Vec2>,
     points_dirty: bool,
@@ -459,6 +471,7 @@ impl CollisionGate {
             last_output_at: None,
             last_grid_at: None,
             shutdown: false,
+            inactive: None,
             points_odom: Vec::new(),
             points_base: Vec::new(),
             points_dirty: true,
@@ -667,6 +680,9 @@ impl CollisionGate {
                 }
             }
             GateInput::Shutdown => self.shutdown = true,
+            GateInput::Lifecycle { active, label } => {
+                self.inactive = (!active).then_some(label);
+            }
         }
         let state = self.decide(now);
         self.last_output = state.output;
@@ -785,6 +801,12 @@ impl CollisionGate {
     fn fault(&self, now: Time) -> Option<(GateReason, String)> {
         if self.shutdown {
             return Some((GateReason::Shutdown, "node shutting down".into()));
+        }
+        if let Some(label) = self.inactive {
+            return Some((
+                GateReason::Inactive,
+                format!("lifecycle state `{label}`: commands zero until activated"),
+            ));
         }
         if let Some(f) = &self.scan_fault {
             return Some(f.clone());

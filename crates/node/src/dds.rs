@@ -621,6 +621,37 @@ impl RosNode {
             .map_err(create(format!("topic {abs}")))
     }
 
+    /// A service server `<node>/<service>` of type `pkg/srv/ty` (reliable, keep last 10; the
+    /// request mapping of rmw_fastrtps), e.g. the lifecycle services. Poll it from any thread
+    /// once [`RosNode::start`] runs the spinner.
+    pub fn service_server<Req, Resp>(
+        &mut self,
+        service: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> Result<ros2_client::Server<Req, Resp>, NodeError>
+    where
+        Req: ros2_client::Message + Clone + 'static,
+        Resp: ros2_client::Message + 'static,
+    {
+        let fqn = self.fully_qualified_name();
+        let n = Name::new(&fqn, service).map_err(|e| NodeError::Name {
+            name: format!("{fqn}/{service}"),
+            cause: format!("{e:?}"),
+        })?;
+        let qos = ros2_client::QosProfile::publisher_default()
+            .history(ros2_client::qos::History::KeepLast { depth: 10 });
+        self.node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &n,
+                &ServiceTypeName::new(pkg, ty),
+                qos.clone(),
+                qos,
+            )
+            .map_err(create(format!("service {fqn}/{service}")))
+    }
+
     /// A publisher on `topic` (remapped) with a preset, overridable by `qos_overrides.<topic>.publisher.*`.
     pub fn publisher<M: RosMessage>(
         &mut self,

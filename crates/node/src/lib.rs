@@ -40,7 +40,7 @@
 //! - install a tracing subscriber on its own (binaries call [`init_tracing`]);
 //! - define message types (that is `ste-msgs`);
 //! - contain node logic (cores are I/O-free structs implementing [`Core`]);
-//! - offer DDS security, actions, or lifecycle nodes.
+//! - offer DDS security or actions (managed nodes: [`lifecycle`]).
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
@@ -48,6 +48,7 @@ pub mod args;
 pub mod dds;
 pub mod driver;
 pub mod intent;
+pub mod lifecycle;
 pub mod live;
 pub mod logging;
 pub mod params;

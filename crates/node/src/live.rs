@@ -10,6 +10,7 @@ use ste_msgs::RosMessage;
 
 use crate::dds::{DiagLevel, Diagnostics, Publisher, RosNode};
 use crate::driver::{Core, Driver};
+use crate::lifecycle::Primary;
 use crate::runtime::{MalformedReport, NodeCodec, OpenSource, Output, Sink};
 use crate::shutdown::Shutdown;
 use crate::time::Time;
@@ -206,6 +207,28 @@ pub fn run<N: NodeCodec>(args: RosArgs) -> anyhow::Result<()> {
     }
     let name = node.name().to_owned();
     let diag = node.diagnostics_on(&wiring.diagnostics_topic, &name)?;
+    // a managed node: lifecycle services, its state handed to the core as an input
+    let _lifecycle = match N::lifecycle_input(Primary::Active) {
+        Some(_) => {
+            let autostart = node.params().bool("autostart").unwrap_or(true);
+            let tx = driver.sender();
+            if !autostart && let Some(i) = N::lifecycle_input(Primary::Unconfigured) {
+                // queued first: the core never runs active before a lifecycle manager says so
+                tx.try_send(i)
+                    .map_err(|e| anyhow::anyhow!("queueing the lifecycle state: {e}"))?;
+            }
+            let server = crate::lifecycle::serve(&mut node, autostart, move |state| {
+                if let Some(i) = N::lifecycle_input(state)
+                    && tx.send_blocking(i).is_err()
+                {
+                    tracing::warn!("lifecycle change after the core stopped");
+                }
+            })
+            .context("lifecycle services")?;
+            Some(server)
+        }
+        None => None,
+    };
     node.start()?;
 
     let node_name = node.name().to_string();

@@ -66,6 +66,14 @@ pub trait NodeCodec: Sized + 'static {
     fn shutdown_input(&self) -> Option<CoreInput<Self>> {
         None
     }
+
+    /// The input that tells the core its lifecycle state (the gate: zero unless active). A
+    /// codec that returns `Some` is a managed node live: it offers the `lifecycle_msgs`
+    /// services and starts active, or unconfigured under `autostart: false`
+    /// ([`crate::lifecycle`]). Default: not managed.
+    fn lifecycle_input(_state: crate::lifecycle::Primary) -> Option<CoreInput<Self>> {
+        None
+    }
 }
 
 /// The input type of a codec's core.

@@ -27,6 +27,7 @@ use ste_msgs::sensor_msgs::LaserScan;
 use ste_msgs::ste_vln_msgs::{GateState as GateStateMsg, NavigatorIntent as IntentMsg};
 use ste_msgs::tf2_msgs::TFMessage;
 use ste_node::dds::DiagLevel;
+use ste_node::lifecycle::Primary;
 use ste_node::params::{ParamError, ParamStore};
 use ste_node::shm::{Liveness, ShmReceiver};
 use ste_node::{Core, NodeCodec, Output, ParamDecl, ParamValue, QosPreset, Range, Sink, Wiring};
@@ -41,7 +42,11 @@ pub const NODE_NAME: &str = "collision_gate";
 pub const INTENT_TOPIC: &str = "/collision_gate/navigator_intent";
 
 /// Parameters of the node itself, not of the core (removed before `GateParams` is read).
-pub const NODE_PARAM_KEYS: &[&str] = &["navigator_intent_service", "navigator_poll_period"];
+pub const NODE_PARAM_KEYS: &[&str] = &[
+    "navigator_intent_service",
+    "navigator_poll_period",
+    "autostart",
+];
 
 /// Declarations of [`NODE_PARAM_KEYS`] and of every top-level [`GateParams`] key.
 pub fn param_decls() -> Vec<ParamDecl> {
@@ -58,6 +63,12 @@ pub fn param_decls() -> Vec<ParamDecl> {
             "s, period of polling the navigator intent receiver and judging its liveness",
         )
         .range(Range::Double(0.001, 1.0))
+        .read_only(),
+        ParamDecl::new(
+            "autostart",
+            ParamValue::Bool(true),
+            "true: configured and active at start; false: a managed node that starts unconfigured, commanding zero until a lifecycle manager (or `ros2 lifecycle set`) activates it",
+        )
         .read_only(),
     ];
     for (k, text) in GateParams::default().entries() {
@@ -241,9 +252,13 @@ impl NodeCodec for GateNode {
         for (k, why) in ste_gate::FIXED_AT_START {
             store.set_read_only(k, why);
         }
-        for k in NODE_PARAM_KEYS {
+        for k in ["navigator_intent_service", "navigator_poll_period"] {
             store.set_read_only(k, "the navigator receiver is opened at start-up");
         }
+        store.set_read_only(
+            "autostart",
+            "it chooses the start-up state; change the state with the lifecycle services",
+        );
     }
 
     fn build(store: &ParamStore, w: &mut Wiring<GateInput>) -> Result<(Self, GateCore), String> {
@@ -396,6 +411,13 @@ impl NodeCodec for GateNode {
 
     fn shutdown_input(&self) -> Option<GateInput> {
         Some(GateInput::Shutdown)
+    }
+
+    fn lifecycle_input(state: Primary) -> Option<GateInput> {
+        Some(GateInput::Lifecycle {
+            active: state == Primary::Active,
+            label: state.label(),
+        })
     }
 }
 

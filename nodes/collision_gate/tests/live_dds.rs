@@ -228,3 +228,26 @@ fn parameter_set_is_applied_or_refused_with_a_reason() {
         assert!(out.contains(k), "{k}: {out}");
     }
 }
+
+/// A managed node (issue 15): with `autostart:=false` the gate starts unconfigured and commands
+/// zero; a real rclpy lifecycle client (the `lifecycle_msgs` services `ros2 lifecycle` and Nav2's
+/// lifecycle manager call) configures, activates (the command passes), deactivates (zero again),
+/// re-activates and shuts it down, an impossible transition is refused, and
+/// `~/transition_event` reports every step (`tests/oracles/node_gate_lifecycle.py`).
+#[test]
+fn lifecycle_client_configures_activates_deactivates_and_shuts_down_the_gate() {
+    let Some(out) = run_oracle("node_gate_lifecycle.py", &[gate(), leo()]) else {
+        return;
+    };
+    for k in [
+        "ok unconfigured: /cmd_vel 0",
+        "ok configure -> inactive",
+        "ok activate -> active, /cmd_vel 0.2",
+        "ok activate again refused; deactivate -> inactive, /cmd_vel 0",
+        "ok shutdown -> finalized",
+        "ok 10 transition events",
+        "PASS",
+    ] {
+        assert!(out.contains(k), "{k}: {out}");
+    }
+}

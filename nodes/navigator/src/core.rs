@@ -185,6 +185,14 @@ pub enum Input {
     },
     /// Periodic tick (`control_period`).
     Tick,
+    /// The node's lifecycle state (managed node): not active stops the task and refuses
+    /// instructions.
+    Lifecycle {
+        /// The state is `active`.
+        active: bool,
+        /// Its label (`unconfigured`, `inactive`, `active`, `finalized`).
+        label: &'static str,
+    },
 }
 
 /// What the navigator sends the collision gate.
@@ -405,6 +413,8 @@ pub struct Navigator {
     paused: Option<String>,
     counters: Counters,
     last_bad: String,
+    /// The lifecycle state's label when not active (`None`: active, as unmanaged).
+    inactive: Option<&'static str>,
     cost: StepCost,
     stopwatch: Option<Stopwatch>,
 }
@@ -460,6 +470,7 @@ impl Navigator {
             paused: None,
             counters: Counters::default(),
             last_bad: String::new(),
+            inactive: None,
             cost: StepCost::default(),
             stopwatch: None,
         }
@@ -600,6 +611,13 @@ impl Navigator {
                 }
             }
             Input::Tick => self.tick(now_ns, &mut out),
+            Input::Lifecycle { active, label } => {
+                self.inactive = (!active).then_some(label);
+                if !active && self.task.is_some() {
+                    self.stop(now_ns, format!("lifecycle state `{label}`"), &mut out);
+                }
+                tracing::info!(state = label, "lifecycle");
+            }
         }
         out
     }
@@ -624,6 +642,20 @@ impl Navigator {
 
     fn on_instruction(&mut self, now_ns: i64, raw: &str, origin: Origin, out: &mut Outputs) {
         self.counters.instructions += 1;
+        if let Some(label) = self.inactive {
+            let why =
+                format!("instruction refused: lifecycle state `{label}` (activate the node first)");
+            tracing::warn!("{why}");
+            if let Origin::Action(id) = origin {
+                out.action.push(ActionEvent::Result {
+                    id,
+                    success: false,
+                    reason: why.clone(),
+                });
+            }
+            self.set_state(now_ns, State::Stopped, why, out);
+            return;
+        }
         match instruction::classify(raw) {
             Command::Stop(why) => {
                 tracing::info!(%why, "stop");

@@ -19,6 +19,7 @@ use ste_msgs::ste_vln_msgs::{NavigatorStatus, RetrievedKnowledge};
 use ste_msgs::tf2_msgs::TFMessage;
 use ste_msgs::visualization_msgs::MarkerArray;
 use ste_node::intent::NavigatorIntent;
+use ste_node::lifecycle::Primary;
 use ste_node::shm::ShmSender;
 use ste_node::{Core, Driver, QosPreset, RosArgs, RosNode, Shutdown};
 
@@ -133,6 +134,23 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
         driver.sender(),
         act_rx,
     )?;
+    // a managed node: its lifecycle state reaches the core as an input
+    let lifecycle_tx = driver.sender();
+    let lifecycle = |s: Primary| Input::Lifecycle {
+        active: s == Primary::Active,
+        label: s.label(),
+    };
+    if !p.autostart {
+        lifecycle_tx
+            .try_send(lifecycle(Primary::Unconfigured))
+            .context("queueing the lifecycle state")?;
+    }
+    let _lifecycle = ste_node::lifecycle::serve(&mut node, p.autostart, move |s| {
+        if lifecycle_tx.send_blocking(lifecycle(s)).is_err() {
+            tracing::warn!("lifecycle change after the core stopped");
+        }
+    })
+    .context("lifecycle services")?;
     node.start()?;
     tracing::info!(node = %node.fully_qualified_name(), "navigator ready; waiting for an instruction");
 

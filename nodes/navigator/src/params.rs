@@ -49,6 +49,8 @@ pub struct NavigatorParams {
     pub diagnostics_topic: String,
     pub cmd_vel_topic: String,
     pub publish_cmd_vel: bool,
+    /// Configured and active at start; false: a managed node waiting unconfigured.
+    pub autostart: bool,
     pub action_name: String,
     pub goal_output: GoalOutput,
     pub nav2_action_name: String,
@@ -200,6 +202,11 @@ pub fn decls() -> Vec<ParamDecl> {
             "publish_cmd_vel",
             false,
             "also publish the velocity intent on cmd_vel_topic, for Nav2's collision_monitor",
+        ),
+        b(
+            "autostart",
+            true,
+            "true: configured and active at start; false: a managed node that starts unconfigured and takes no instruction until a lifecycle manager (or `ros2 lifecycle set`) activates it",
         ),
         s(
             "action_name",
@@ -603,6 +610,7 @@ fn read(st: &ParamStore) -> Result<NavigatorParams, Invalid> {
         diagnostics_topic: s("diagnostics_topic")?,
         cmd_vel_topic: s("cmd_vel_topic")?,
         publish_cmd_vel: bo("publish_cmd_vel")?,
+        autostart: bo("autostart")?,
         action_name: s("action_name")?,
         goal_output,
         nav2_action_name: s("nav2_action_name")?,
