@@ -14,6 +14,7 @@
   <arg name="namespace" default="" description="Namespace of both nodes (and of their relative topics)"/>
   <arg name="params_file" default="$(dirname)/../params/leo.yaml" description="ROS 2 parameter file with collision_gate and navigator sections"/>
   <arg name="use_sim_time" default="false" description="Follow /clock (bag play --clock, the simulator)"/>
+  <arg name="autostart" default="true" description="Start both nodes active; false: unconfigured, for Nav2's lifecycle manager (managed nodes)"/>
   <arg name="log_level" default="info" description="Log level of both nodes"/>
   <arg name="scan_topic" default="scan" description="sensor_msgs/LaserScan (YDLIDAR G6, best effort)"/>
   <arg name="odom_topic" default="odom" description="nav_msgs/Odometry of the base"/>
@@ -27,6 +28,7 @@
   <node pkg="ste_vln" exec="collision_gate" name="collision_gate" namespace="$(var namespace)" output="screen" ros_args="--log-level $(var log_level)">
     <param from="$(var params_file)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>
+    <param name="autostart" value="$(var autostart)"/>
     <remap from="scan" to="$(var scan_topic)"/>
     <remap from="odom" to="$(var odom_topic)"/>
     <remap from="cmd_vel" to="$(var cmd_vel_topic)"/>
@@ -36,6 +38,7 @@
   <node pkg="ste_vln" exec="navigator" name="navigator" namespace="$(var namespace)" output="screen" ros_args="--log-level $(var log_level)" if="$(var start_navigator)">
     <param from="$(var params_file)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>
+    <param name="autostart" value="$(var autostart)"/>
     <remap from="scan" to="$(var scan_topic)"/>
     <remap from="odom" to="$(var odom_topic)"/>
     <remap from="cmd_vel_nav" to="$(var cmd_vel_nav_topic)"/>

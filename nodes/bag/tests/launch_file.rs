@@ -256,8 +256,14 @@ fn every_executable_param_file_remap_and_argument_checks_out() {
             );
             assert_eq!(from, to, "defaults remap each topic to itself");
         }
-        for (k, _) in &n.params {
-            assert_eq!(k, "use_sim_time");
+        let keys: Vec<&str> = n.params.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(keys, ["use_sim_time", "autostart"]);
+        for k in keys {
+            assert!(
+                section.get(k).is_some() || k == "use_sim_time",
+                "{}: <param {k}> is not a parameter of params/leo.yaml",
+                n.name
+            );
         }
         // ROS_ARGS are ones ste-node parses.
         assert_eq!(n.ros_args, ["--log-level", "info"]);
@@ -306,6 +312,7 @@ fn ste_vln_up_starts_what_the_launch_file_starts() {
             ("scan_topic", "/scan_filtered"),
             ("use_sim_time", "true"),
             ("log_level", "debug"),
+            ("autostart", "false"),
         ],
         &[
             ("start_navigator", "false"),
