@@ -1,5 +1,6 @@
 //! `kg build --from-bag` on a simulator tour (driven and recorded by `sim::tour`, the same code as
-//! `sim tour --rooms pantry`), then `kg verify` and `kg query`; the graph's `video_encoder` refused
+//! `sim tour --rooms pantry`) and on a bag of the real TUM frames with their ground-truth poses,
+//! then `kg verify` and `kg query`; the graph's `video_encoder` refused
 //! for another encoder; `kg embed-image --json` on real camera images against the independent
 //! numpy/OpenCV/onnxruntime reference (`tests/oracles/view_reference.py`).
 //!
@@ -253,4 +254,177 @@ fn embed_image_json_matches_the_python_reference() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("broken.png"), "{err}");
+}
+
+/// `kg build --from-bag` on a bag assembled from the real TUM RGB-D frames (freiburg1_rpy, 30
+/// colour frames, `../shared/data/real-rgbd/tum-fr1-rpy`): each PNG as it was recorded
+/// (`sensor_msgs/CompressedImage`, `png`) at its own stamp, and the motion-capture ground truth
+/// at that stamp as `/tf` (`world` → `openni_rgb_optical_frame`). Rooms as time spans of the bag
+/// (the sequence is one desk: the first second is called `desk`, the rest `lab`). The graph must
+/// verify, have real EfficientNet-Lite0 features (not synthetic), the Event exactly at the span
+/// change, the frames in time order, and `kg query` must retrieve from it.
+#[test]
+fn tum_frames_with_ground_truth_poses_build_a_graph() {
+    use ste_msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
+    use ste_msgs::sensor_msgs::CompressedImage;
+    use ste_msgs::std_msgs::Header;
+    use ste_msgs::tf2_msgs::TFMessage;
+    use ste_rosbag::{BagWriter, TopicSpec, WriterOptions};
+
+    let tum = repo().join("../shared/data/real-rgbd/tum-fr1-rpy");
+    if !tum.is_dir() {
+        skip(&format!("{} is absent", tum.display()));
+        return;
+    }
+    if let Some(m) = models_missing(&["efficientnet-lite0"]) {
+        skip(&m);
+        return;
+    }
+    let read = |f: &str| std::fs::read_to_string(tum.join(f)).unwrap();
+    let rows = |text: String| -> Vec<Vec<String>> {
+        text.lines()
+            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+            .map(|l| l.split_whitespace().map(String::from).collect())
+            .collect()
+    };
+    // (stamp s, [tx ty tz qx qy qz qw])
+    let truth: Vec<(f64, Vec<f64>)> = rows(read("groundtruth.txt"))
+        .into_iter()
+        .map(|r| {
+            let v: Vec<f64> = r.iter().map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1..8].to_vec())
+        })
+        .collect();
+    let frames: Vec<(f64, PathBuf)> = rows(read("associations.txt"))
+        .into_iter()
+        .map(|r| (r[0].parse().unwrap(), tum.join(&r[1])))
+        .collect();
+    assert_eq!(frames.len(), 30);
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("tum.mcap");
+    let mut w = BagWriter::create(&bag, WriterOptions::default()).unwrap();
+    let cam = "/camera/camera/color/image_raw/compressed";
+    w.add_topic(&TopicSpec::of::<CompressedImage>(cam)).unwrap();
+    w.add_topic(&TopicSpec::of::<TFMessage>("/tf")).unwrap();
+    let stamp = |t: f64| ste_msgs::builtin_interfaces::Time {
+        sec: t.floor() as i32,
+        nanosec: ((t - t.floor()) * 1e9).round().min(999_999_999.0) as u32,
+    };
+    let t0 = frames[0].0;
+    for (t, png) in &frames {
+        // the ground-truth pose nearest the frame (the trajectory runs at 100 Hz)
+        let (_, p) = truth
+            .iter()
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            .unwrap();
+        let log = (t * 1e9) as u64;
+        let tf = TFMessage {
+            transforms: vec![TransformStamped {
+                header: Header {
+                    stamp: stamp(*t),
+                    frame_id: "world".into(),
+                },
+                child_frame_id: "openni_rgb_optical_frame".into(),
+                transform: Transform {
+                    translation: Vector3 {
+                        x: p[0],
+                        y: p[1],
+                        z: p[2],
+                    },
+                    rotation: Quaternion {
+                        x: p[3],
+                        y: p[4],
+                        z: p[5],
+                        w: p[6],
+                    },
+                },
+            }],
+        };
+        w.write("/tf", log, &tf).unwrap();
+        let img = CompressedImage {
+            header: Header {
+                stamp: stamp(*t),
+                frame_id: "openni_rgb_optical_frame".into(),
+            },
+            format: "png".into(),
+            data: std::fs::read(png).unwrap(),
+        };
+        w.write(cam, log + 1, &img).unwrap();
+    }
+    w.finish().unwrap();
+    let span = frames[29].0 - t0;
+    let rooms = dir.path().join("ROOMS.yaml");
+    std::fs::write(
+        &rooms,
+        format!(
+            "frame_id: world\nrooms:\n  - {{name: desk, spans: [[0.0, 1.0]]}}\n  - {{name: lab, spans: [[1.0, {:.3}]]}}\n",
+            span + 1.0
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("tum.kg");
+    let (b, r, o) = (
+        bag.to_str().unwrap(),
+        rooms.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    // fr1 colour intrinsics: fx = 517.3 px over 640 px → 63.5° horizontal field of view
+    let built = kg(&[
+        "build",
+        "--from-bag",
+        b,
+        "--rooms",
+        r,
+        "--out",
+        o,
+        "--sample-hz",
+        "0",
+        "--hfov-deg",
+        "63.5",
+    ]);
+    let log = String::from_utf8_lossy(&built.stderr).into_owned();
+    assert!(built.status.success(), "kg build --from-bag: {log}");
+    assert!(
+        !log.contains("using /odom poses"),
+        "the poses must come from /tf: {log}"
+    );
+    let v = ok(&kg(&["verify", "--kg", o]), "kg verify");
+    assert!(v.starts_with("OK "), "{v}");
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&kg(&["info", "--kg", o, "--json"]), "kg info")).unwrap();
+    let meta = &info["metadata"];
+    assert_eq!(meta["video_encoder"], "efficientnet-lite0", "{info}");
+    assert_eq!(meta["synthetic"], "false", "{info}");
+    assert_eq!(meta["video_dim"], "1280", "{info}");
+
+    let g = ste_kg::Kg::open(&out).unwrap();
+    let n = g.num_nodes() as u32;
+    assert!(n >= 2, "{n} nodes");
+    assert_eq!(g.source_room(0), "desk");
+    assert_eq!(g.target_room(n - 1), "lab");
+    let events: Vec<u32> = (0..n)
+        .filter(|&i| g.label(i) == ste_kg::Label::Event)
+        .collect();
+    assert_eq!(events.len(), 1, "one room change, one Event: {events:?}");
+    assert_eq!(
+        (g.source_room(events[0]), g.target_room(events[0])),
+        ("desk", "lab")
+    );
+    for i in 1..n {
+        let (a, b) = (g.clip_s(i - 1).unwrap(), g.clip_s(i).unwrap());
+        assert!(b.1 >= a.1 - 1e-3, "node {i} out of time order");
+    }
+    let q: serde_json::Value = serde_json::from_str(&ok(
+        &kg(&["query", "--kg", o, "--json", "go to the lab"]),
+        "kg query",
+    ))
+    .unwrap();
+    let seeds = q["seeds"].as_array().expect("seeds");
+    assert!(!seeds.is_empty(), "{q}");
+    assert!(
+        seeds
+            .iter()
+            .any(|s| s["target_room"] == "lab" || s["source_room"] == "lab"),
+        "{q}"
+    );
 }
