@@ -1,6 +1,8 @@
 //! Collision gate benchmarks: per-scan grid update + decision and per-command decision for 720- and
 //! 1080-beam scans, against a Nav2-style Euler approach model (0.1 s and 0.02 s steps) written here,
-//! plus a table of missed collisions of each model against the 1 ms sampling oracle.
+//! plus a table of missed collisions of each model against a 1 ms sampling oracle written here,
+//! independent of the crate: the scene's true discs (not the gate's grid) against the Leo's
+//! padded rectangle moved along the exact arc.
 //!
 //! Run: `cargo bench -p ste-gate --bench gate` (one core: `taskset -c 0 cargo bench ...`).
 //! `STE_GATE_BENCH_SKIP_MISSES=1` skips the missed-collision table (for profiling one bench).
@@ -10,7 +12,6 @@ use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group};
-use ste_gate::geom::{first_contact_sampled, pose_on_arc};
 use ste_gate::{
     CollisionGate, CommandSource, GateInput, GateParams, GridConfig, LocalGrid, Pose2, Scan, Shape,
     Time, Vec2, Velocity, brake_decision,
@@ -323,6 +324,36 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// The Leo's footprint as the oracle sees it: half extents of the 0.704 × 0.540 m rectangle and
+/// the 0.05 m padding (`params/leo.yaml`), a rounded rectangle.
+const LEO_HALF: (f64, f64) = (0.352, 0.27);
+const LEO_PAD: f64 = 0.05;
+
+/// Ground truth, independent of ste-gate: the first time (sampled every `dt` s up to `horizon`)
+/// at which the padded rectangle, moving from the origin along the arc (v, ω), touches a disc.
+fn oracle_first_contact(discs: &[Disc], v: f64, w: f64, horizon: f64, dt: f64) -> Option<f64> {
+    let steps = (horizon / dt).ceil() as usize;
+    (0..=steps)
+        .map(|k| (k as f64 * dt).min(horizon))
+        .find(|&t| {
+            let th = w * t;
+            // the arc's closed form (a straight line when ω = 0)
+            let (x, y) = if w.abs() < 1e-12 {
+                (v * t, 0.0)
+            } else {
+                (v / w * th.sin(), v / w * (1.0 - th.cos()))
+            };
+            let (s, c) = th.sin_cos();
+            discs.iter().any(|d| {
+                let (dx, dy) = (d.0 - x, d.1 - y);
+                let (bx, by) = (c * dx + s * dy, -s * dx + c * dy); // disc centre in the robot frame
+                let ex = (bx.abs() - LEO_HALF.0).max(0.0);
+                let ey = (by.abs() - LEO_HALF.1).max(0.0);
+                ex.hypot(ey) <= d.2 + LEO_PAD
+            })
+        })
+}
+
 /// Missed collisions of each model against the 1 ms oracle over seeded random scenes and commands.
 fn misses_table() {
     let mut lcg: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -334,6 +365,7 @@ fn misses_table() {
     };
     let (mut collide, mut miss_exact, mut miss_e01, mut miss_e002) = (0, 0, 0, 0);
     let (mut false_exact, mut clear) = (0, 0);
+    let (mut collide_seen, mut miss_exact_seen) = (0, 0);
     let cases = 600;
     for _ in 0..cases {
         let discs: Vec<Disc> = (0..3)
@@ -349,7 +381,14 @@ fn misses_table() {
         let v = (rnd() - 0.2) * 0.26;
         let w = (rnd() - 0.5) * 0.8;
         let horizon = 2.0;
-        let oracle = first_contact_sampled(&fp, &pts, horizon, 1e-3, |t| pose_on_arc(v, w, t));
+        let oracle = oracle_first_contact(&discs, v, w, horizon, 1e-3);
+        // the discs the G6 can see at all: within its ±106° field of view from the laser mount
+        let seen: Vec<Disc> = discs
+            .iter()
+            .copied()
+            .filter(|d| d.1.atan2(d.0 - 0.285).abs() <= 1.85)
+            .collect();
+        let oracle_seen = oracle_first_contact(&seen, v, w, horizon, 1e-3);
         let q = fp.arc_query(v, w, horizon);
         let exact = pts
             .iter()
@@ -361,6 +400,10 @@ fn misses_table() {
             Some(_) => {
                 collide += 1;
                 miss_exact += usize::from(exact.is_none());
+                if oracle_seen.is_some() {
+                    collide_seen += 1;
+                    miss_exact_seen += usize::from(exact.is_none());
+                }
                 miss_e01 += usize::from(e01.is_none());
                 miss_e002 += usize::from(e002.is_none());
             }
@@ -371,7 +414,7 @@ fn misses_table() {
         }
     }
     println!(
-        "\nmissed collisions vs 1 ms oracle ({cases} scenes, horizon 2 s, {collide} colliding, {clear} clear):"
+        "\nmissed collisions vs the 1 ms oracle on the true discs ({cases} scenes, horizon 2 s, {collide} colliding, {clear} clear):"
     );
     println!("| model | missed | of colliding |");
     println!("|---|---|---|");
@@ -379,6 +422,9 @@ fn misses_table() {
     println!("| Euler 0.1 s | {miss_e01} | {collide} |");
     println!("| Euler 0.02 s | {miss_e002} | {collide} |");
     println!("exact false alarms on oracle-clear scenes: {false_exact} of {clear}");
+    println!(
+        "exact arc TTC on the discs inside the laser's field of view: {miss_exact_seen} missed of {collide_seen} colliding"
+    );
     let _ = PI;
 }
 

@@ -557,34 +557,34 @@ impl Shape {
     }
 }
 
-/// Brute-force reference for tests and benchmarks: the first sampled time (step `dt` s) at which any
-/// point lies inside `shape` moved along the pose function `pose_at(t)` (robot pose in the frame of the
-/// points), up to `horizon` s. Returns `None` when no sample collides.
-pub fn first_contact_sampled(
-    shape: &Shape,
-    points: &[Vec2],
-    horizon: f64,
-    dt: f64,
-    pose_at: impl Fn(f64) -> Pose2,
-) -> Option<f64> {
-    let steps = (horizon / dt).ceil() as usize;
-    for k in 0..=steps {
-        let t = (k as f64 * dt).min(horizon);
-        let inv = pose_at(t).inverse();
-        if points
-            .iter()
-            .any(|p| shape.contains_point(inv.transform_point(*p)))
-        {
-            return Some(t);
-        }
-    }
-    None
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Brute-force reference of the tests: the first sampled time (step `dt` s) at which any
+    /// point lies inside `shape` moved along the pose function `pose_at(t)` (robot pose in the frame of the
+    /// points), up to `horizon` s. Returns `None` when no sample collides.
+    fn first_contact_sampled(
+        shape: &Shape,
+        points: &[Vec2],
+        horizon: f64,
+        dt: f64,
+        pose_at: impl Fn(f64) -> Pose2,
+    ) -> Option<f64> {
+        let steps = (horizon / dt).ceil() as usize;
+        for k in 0..=steps {
+            let t = (k as f64 * dt).min(horizon);
+            let inv = pose_at(t).inverse();
+            if points
+                .iter()
+                .any(|p| shape.contains_point(inv.transform_point(*p)))
+            {
+                return Some(t);
+            }
+        }
+        None
+    }
 
     fn leo() -> Shape {
         Shape::Polygon(Polygon::rectangle(0.704, 0.540).expect("valid"))
