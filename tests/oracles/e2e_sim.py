@@ -3,7 +3,14 @@
 usage: e2e_sim.py SIM_BIN GATE_BIN NAV_BIN ROOT OUT_DIR MODE
 MODE: `topic`   -- "I am thirsty, find the water for me" on /instruction;
       `preempt` -- "find the printer" first, then the thirsty instruction mid-way (it preempts),
-                   then, once it has arrived, "stop" (state stopped, zero intent).
+                   then, once it has arrived, "stop" (state stopped, zero intent);
+      `action`  -- the thirsty instruction as a goal of the navigator's `navigate_instruction`
+                   action server (ste_vln_msgs/action/NavigateInstruction, from the rclpy package
+                   tests/oracles/build_interfaces.py makes), through a real rclpy ActionClient:
+                   the goal is accepted, feedback (state, step, distance_to_goal, top_event)
+                   arrives, and the result is SUCCEEDED with success=true. Before it, a
+                   "take me to the printer" goal is cancelled by the client once its feedback
+                   comes (the cancel response lists it, its result is CANCELED).
 
 Run inside the test's private network namespace. All three of our processes run on simulated time
 (`/clock` from `sim run`), as they would against a robot bag or Gazebo. The client reads the
@@ -43,16 +50,21 @@ def main(sim_bin, gate_bin, nav_bin, root, out, mode):
     kg = os.path.join(root, "data/office_kg/office.kg")
     logs = {n: open(os.path.join(out, f"{n}.log"), "w") for n in ("sim", "gate", "navigator")}
     summary = os.path.join(out, "sim_summary.json")
+    # the gate and the navigator share an iceoryx2 service of this run: shared memory is not
+    # private to the network namespace, and a navigator of another test would steer this gate
+    service = f"ste_vln/e2e_{os.getpid()}"
     procs = {
         "sim": subprocess.Popen(
             [sim_bin, "run", "--world", os.path.join(root, "nodes/sim/worlds/office.yaml"),
              "--start", START, "--rate", rate, "--camera-hz", "5", "--summary-json", summary,
              "--ros-args"], stdout=logs["sim"], stderr=subprocess.STDOUT),
         "gate": subprocess.Popen(
-            [gate_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true"],
+            [gate_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
+             "-p", f"navigator_intent_service:={service}"],
             stdout=logs["gate"], stderr=subprocess.STDOUT),
         "navigator": subprocess.Popen(
             [nav_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
+             "-p", f"navigator_intent_service:={service}",
              "-p", f"kg_file:={kg}", "-p", "status_period:=0.5"],
             stdout=logs["navigator"], stderr=subprocess.STDOUT),
     }
@@ -105,10 +117,55 @@ def main(sim_bin, gate_bin, nav_bin, root, out, mode):
             alive()
         raise AssertionError(f"the navigator did not react to {text!r}: states {got['states']}")
 
+    action = {"feedback": [], "result": None, "status": None}
+    if mode == "action":
+        from action_msgs.msg import GoalStatus
+        from rclpy.action import ActionClient
+        from ste_vln_msgs.action import NavigateInstruction
+        client = ActionClient(node, NavigateInstruction, "/navigate_instruction")
+
     try:
         spin_until(lambda: got["state"] == "idle" and got["pose"] is not None, 120,
                    "the navigator idle and the simulator's ground truth")
-        if mode == "preempt":
+        if mode == "action":
+            spin_until(client.server_is_ready, 60, "the navigate_instruction action server")
+
+            # a goal cancelled by the client: CANCELING in the cancel response, then CANCELED
+            fb0 = []
+            sent = client.send_goal_async(
+                NavigateInstruction.Goal(instruction="take me to the printer"),
+                feedback_callback=lambda m: fb0.append(m.feedback.state))
+            spin_until(sent.done, 30, "the first goal's response")
+            first = sent.result()
+            assert first.accepted, "the navigator rejected the first goal"
+            spin_until(lambda: fb0, 30, "feedback of the first goal")
+            cancel = first.cancel_goal_async()
+            spin_until(cancel.done, 30, "the cancel response")
+            canceling = [bytes(g.goal_id.uuid) for g in cancel.result().goals_canceling]
+            assert canceling == [bytes(first.goal_id.uuid)], \
+                f"cancel response {cancel.result()} for goal {first.goal_id}"
+            res0 = first.get_result_async()
+            spin_until(res0.done, 30, "the cancelled goal's result")
+            action["cancelled"] = (res0.result().status, res0.result().result)
+            assert res0.result().status == GoalStatus.STATUS_CANCELED and \
+                not res0.result().result.success, f"cancelled goal: {action['cancelled']}"
+            spin_until(lambda: got["state"] == "stopped", 10, "stopped after the cancel")
+
+            def feedback(m):
+                f = m.feedback
+                action["feedback"].append((f.state, f.step, f.distance_to_goal, f.top_event))
+
+            sent = client.send_goal_async(NavigateInstruction.Goal(instruction=THIRSTY),
+                                          feedback_callback=feedback)
+            spin_until(sent.done, 30, "the goal response")
+            handle = sent.result()
+            assert handle.accepted, "the navigator rejected the goal"
+            result = handle.get_result_async()
+            left = wall_budget - (time.monotonic() - t0)
+            spin_until(result.done, left, "the action result")
+            action["status"] = result.result().status
+            action["result"] = result.result().result
+        elif mode == "preempt":
             say("I need to print something, take me to the printer",
                 lambda: got["state"] not in (None, "idle"))
             spin_until(lambda: got["state"] == "moving", 120, "the printer task moving")
@@ -149,6 +206,22 @@ def main(sim_bin, gate_bin, nav_bin, root, out, mode):
     assert final_state == "arrived", "not arrived: " + report
     assert s.get("collisions") == 0, "collisions: " + report
     assert in_pantry and d <= 1.0, "not at the water dispenser: " + report
+    if mode == "action":
+        from ste_vln_msgs.msg import NavigatorStatus
+        fb, r = action["feedback"], action["result"]
+        assert action["status"] == GoalStatus.STATUS_SUCCEEDED, \
+            f"goal status {action['status']} (result {r}): " + report
+        assert r.success and r.reason.startswith("arrived"), f"result {r}: " + report
+        assert fb, "no feedback: " + report
+        codes = {f[0] for f in fb}
+        assert NavigatorStatus.MOVING in codes, f"feedback states {sorted(codes)}: " + report
+        assert any(math.isfinite(f[2]) and f[2] > 0.0 for f in fb), \
+            "no feedback with a distance_to_goal: " + report
+        assert any(f[3] for f in fb), "no feedback with a top_event: " + report
+        top = next(f[3] for f in fb if f[3])
+        report += (f"; action: cancelled goal {action['cancelled'][1].reason!r}, result "
+                   f"{r.reason!r}, {len(fb)} feedback messages, states {sorted(codes)}, "
+                   f"last step {fb[-1][1]}, top event {top!r}")
     print("e2e: OK " + report)
 
 

@@ -150,8 +150,46 @@ type Pending<'a> = Pin<Box<dyn std::future::Future<Output = Done> + 'a>>;
 
 enum Done {
     ResultSent,
-    Nav2Accepted(Option<GoalId>, u64),
+    /// The goal id when accepted, else why not; the generation.
+    Nav2Accepted(Result<GoalId, String>, u64),
     Nav2Finished(bool, String, u64),
+}
+
+/// How long a `NavigateToPose` goal waits for the Nav2 server to be matched. A request written
+/// before the DDS match is lost (the service writers are reliable but volatile), and its
+/// response would never come: the goal waits for the match instead, and fails after this.
+const NAV2_SERVER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+/// How long a matched Nav2 server may take to accept or reject a goal.
+const NAV2_ANSWER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// `fut`, or `None` after `after`.
+async fn within<T>(
+    after: std::time::Duration,
+    fut: impl std::future::Future<Output = T>,
+) -> Option<T> {
+    smol::future::or(async { Some(fut.await) }, async {
+        smol::Timer::after(after).await;
+        None
+    })
+    .await
+}
+
+type Nav2Client = ros2_client::action::ActionClient<
+    NavigateToPoseGoal,
+    NavigateToPoseResult,
+    NavigateToPoseFeedback,
+>;
+
+/// Cancels a Nav2 goal; a server that does not answer within [`NAV2_ANSWER_WAIT`] does not
+/// hold up the action thread.
+async fn cancel_nav2(client: &Nav2Client, goal: GoalId) {
+    let cancel = client.async_cancel_goal(goal, ros2_client::builtin_interfaces::Time::ZERO);
+    if within(NAV2_ANSWER_WAIT, cancel).await.is_none() {
+        tracing::warn!(
+            "NavigateToPose cancel not answered within {} s",
+            NAV2_ANSWER_WAIT.as_secs()
+        );
+    }
 }
 
 /// Starts the action thread. Returns when the server exists (or failed to start).
@@ -238,6 +276,9 @@ fn run(
         let spin = smol::spawn(spinner.spin());
         let mut goals: BTreeMap<[u8; 16], ExecutingGoalHandle<NavigateInstructionGoal>> =
             BTreeMap::new();
+        // the Nav2 server's goal and result services have been matched once
+        let nav2_matched = std::cell::Cell::new(false);
+        let node = &node;
         let mut pending: FuturesUnordered<Pending<'_>> = FuturesUnordered::new();
         // the Nav2 goal of the current waypoint, and a generation counter so that a late
         // answer for a replaced goal is ignored
@@ -300,16 +341,40 @@ fn run(
                         ToActions::Nav2(req) => {
                             let Some(client) = nav2.as_ref() else { continue };
                             if let Some(old) = nav2_goal.take() {
-                                let _ = client.async_cancel_goal(old, ros2_client::builtin_interfaces::Time::ZERO).await;
+                                cancel_nav2(client, old).await;
                             }
                             nav2_gen += 1;
                             if let Nav2Request::Send(pose) = req {
                                 let gen_ = nav2_gen;
+                                let matched = &nav2_matched;
                                 pending.push(Box::pin(async move {
-                                    match client.async_send_goal(NavigateToPoseGoal { pose, behavior_tree: String::new() }).await {
-                                        Ok((gid, r)) if r.accepted => Done::Nav2Accepted(Some(gid), gen_),
-                                        _ => Done::Nav2Accepted(None, gen_),
+                                    if !matched.get() {
+                                        let found = within(NAV2_SERVER_WAIT, async {
+                                            futures::join!(
+                                                client.goal_client().wait_for_service(node),
+                                                client.result_client().wait_for_service(node)
+                                            );
+                                        })
+                                        .await;
+                                        if found.is_none() {
+                                            return Done::Nav2Accepted(Err(format!(
+                                                "no NavigateToPose server matched within {} s",
+                                                NAV2_SERVER_WAIT.as_secs()
+                                            )), gen_);
+                                        }
+                                        matched.set(true);
                                     }
+                                    let goal = NavigateToPoseGoal { pose, behavior_tree: String::new() };
+                                    let r = match within(NAV2_ANSWER_WAIT, client.async_send_goal(goal)).await {
+                                        Some(Ok((gid, r))) if r.accepted => Ok(gid),
+                                        Some(Ok(_)) => Err("NavigateToPose goal rejected".to_string()),
+                                        Some(Err(e)) => Err(format!("NavigateToPose goal not sent: {e:?}")),
+                                        None => Err(format!(
+                                            "NavigateToPose goal not answered within {} s",
+                                            NAV2_ANSWER_WAIT.as_secs()
+                                        )),
+                                    };
+                                    Done::Nav2Accepted(r, gen_)
                                 }));
                             }
                         }
@@ -318,10 +383,11 @@ fn run(
                 d = pending.select_next_some() => {
                     match d {
                         Done::ResultSent => {}
-                        Done::Nav2Accepted(None, g) if g == nav2_gen => {
-                            let _ = to_core.send(Input::Nav2Result { success: false, reason: "NavigateToPose goal rejected or not answered".into() }).await;
+                        Done::Nav2Accepted(Err(why), g) if g == nav2_gen => {
+                            tracing::warn!("{why}");
+                            let _ = to_core.send(Input::Nav2Result { success: false, reason: why }).await;
                         }
-                        Done::Nav2Accepted(Some(gid), g) if g == nav2_gen => {
+                        Done::Nav2Accepted(Ok(gid), g) if g == nav2_gen => {
                             nav2_goal = Some(gid);
                             if let Some(client) = nav2.as_ref() {
                                 let tx = to_core.clone();
@@ -351,6 +417,13 @@ fn run(
                         Done::Nav2Finished(ok, why, g) if g == nav2_gen => {
                             nav2_goal = None;
                             let _ = to_core.send(Input::Nav2Result { success: ok, reason: why }).await;
+                        }
+                        Done::Nav2Accepted(Ok(gid), _) => {
+                            // replaced (a new waypoint, a preemption, a stop) before Nav2
+                            // accepted it: it is outstanding all the same
+                            if let Some(client) = nav2.as_ref() {
+                                cancel_nav2(client, gid).await;
+                            }
                         }
                         _ => {}
                     }

@@ -5,7 +5,11 @@
 //! `/instruction`. Passes when the navigator says `arrived`, the simulator's ground truth puts the
 //! Leo within 1.0 m of the water dispenser in the pantry, and the simulator counted no collision.
 //! The preemption run first asks for the printer, preempts it mid-way with the thirsty
-//! instruction, and after arriving says "Stop!" (state stopped).
+//! instruction, and after arriving says "Stop!" (state stopped). The action run sends the thirsty
+//! instruction as a goal of the `navigate_instruction` action server through a real rclpy
+//! `ActionClient` (ste_vln_msgs/action/NavigateInstruction, the rclpy package that
+//! tests/oracles/build_interfaces.py generates from msgs/ and scripts/setup installs) and asks
+//! for feedback and a SUCCEEDED result with success=true besides the stop at the dispenser.
 //!
 //! `sim` and `collision_gate` come from the target directory beside `navigator` (`cargo test
 //! --workspace` builds them). The run's logs stay in `target/e2e_sim/<mode>/`.
@@ -31,6 +35,21 @@ fn sibling(name: &str) -> Option<std::path::PathBuf> {
     }
 }
 
+/// Whether the venv has the generated `ste_vln_msgs` rclpy package (else `skip`).
+pub fn interfaces(py: &std::path::Path) -> bool {
+    let ok = std::process::Command::new(py)
+        .args(["-c", "import rclpy.action, ste_vln_msgs.action"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        skip(
+            "the venv has no rclpy package for ste_vln_msgs: run scripts/setup \
+             (tests/oracles/build_interfaces.py)",
+        );
+    }
+    ok
+}
+
 fn e2e(mode: &str) {
     let _one = ONE_AT_A_TIME
         .lock()
@@ -42,6 +61,9 @@ fn e2e(mode: &str) {
     let Some(py) = python("rclpy, diagnostic_msgs.msg, geometry_msgs.msg, std_msgs.msg") else {
         return;
     };
+    if mode == "action" && !interfaces(&py) {
+        return;
+    }
     let Some(()) = netns_ok() else { return };
     let (Some(sim), Some(gate)) = (sibling("sim"), sibling("collision_gate")) else {
         return;
@@ -88,4 +110,9 @@ fn thirsty_instruction_on_the_topic_stops_the_leo_at_the_water_dispenser() {
 #[test]
 fn a_second_instruction_preempts_the_first_and_stop_stops() {
     e2e("preempt");
+}
+
+#[test]
+fn thirsty_instruction_through_the_action_server_succeeds_at_the_water_dispenser() {
+    e2e("action");
 }
