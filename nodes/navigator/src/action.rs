@@ -60,13 +60,47 @@ pub struct NavigateToPoseGoal {
     /// Behaviour tree XML path (empty: Nav2's default).
     pub behavior_tree: String,
 }
-/// Nav2 `NavigateToPose` result (Iron and later).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+/// Nav2 `NavigateToPose` result: `error_code`, `error_msg` from Iron on; Humble's (the Leo's
+/// distribution) is `std_msgs/Empty result`. Both decode: the outcome is the GetResult status,
+/// the fields only add Nav2's error text, so a Humble result reads as code 0 and no text.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct NavigateToPoseResult {
     /// 0 = none.
     pub error_code: u16,
     /// Error text.
     pub error_msg: String,
+}
+
+impl<'de> Deserialize<'de> for NavigateToPoseResult {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Fields;
+        impl<'de> serde::de::Visitor<'de> for Fields {
+            type Value = NavigateToPoseResult;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a NavigateToPose result (Jazzy: error_code, error_msg; Humble: empty)")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Self::Value, A::Error> {
+                // Humble's empty result ends the message (its one byte, and padding at most):
+                // the fields that are not there are left at their defaults
+                let Ok(Some(error_code)) = seq.next_element::<u16>() else {
+                    return Ok(NavigateToPoseResult::default());
+                };
+                let error_msg = seq
+                    .next_element::<String>()
+                    .ok()
+                    .flatten()
+                    .unwrap_or_default();
+                Ok(NavigateToPoseResult {
+                    error_code,
+                    error_msg,
+                })
+            }
+        }
+        d.deserialize_struct("NavigateToPoseResult", &["error_code", "error_msg"], Fields)
+    }
 }
 /// Nav2 `NavigateToPose` feedback.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -433,4 +467,34 @@ fn run(
         drop(spin);
     });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::NavigateToPoseResult;
+    use byteorder::LittleEndian;
+
+    /// Decoded as ros2-client decodes a GetResult response (cdr-encoding): `int8 status`, then
+    /// the result.
+    fn decode(bytes: &[u8]) -> (i8, NavigateToPoseResult) {
+        cdr_encoding::from_bytes::<(i8, NavigateToPoseResult), LittleEndian>(bytes)
+            .expect("decodes")
+            .0
+    }
+
+    #[test]
+    fn jazzy_and_humble_navigate_to_pose_results_both_decode() {
+        let jazzy = (
+            4i8,
+            NavigateToPoseResult {
+                error_code: 102,
+                error_msg: "no valid path".into(),
+            },
+        );
+        let bytes = cdr_encoding::to_vec::<_, LittleEndian>(&jazzy).expect("encodes");
+        assert_eq!(decode(&bytes), jazzy);
+        // Humble: status, then std_msgs/Empty's one byte; with and without padding to 4 bytes
+        assert_eq!(decode(&[4, 0]), (4, NavigateToPoseResult::default()));
+        assert_eq!(decode(&[6, 0, 0, 0]), (6, NavigateToPoseResult::default()));
+    }
 }
