@@ -21,35 +21,6 @@ use support::*;
 /// One closed loop at a time: two of them on a 2-core machine would only measure the machine.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn sibling(name: &str) -> Option<std::path::PathBuf> {
-    let p = navigator_bin().with_file_name(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    if p.is_file() {
-        Some(p)
-    } else {
-        skip(&format!(
-            "{} is missing: build it with `cargo build -p {}`",
-            p.display(),
-            if name == "sim" { "sim" } else { name }
-        ));
-        None
-    }
-}
-
-/// Whether the venv has the generated `ste_vln_msgs` rclpy package (else `skip`).
-pub fn interfaces(py: &std::path::Path) -> bool {
-    let ok = std::process::Command::new(py)
-        .args(["-c", "import rclpy.action, ste_vln_msgs.action"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        skip(
-            "the venv has no rclpy package for ste_vln_msgs: run scripts/setup \
-             (tests/oracles/build_interfaces.py)",
-        );
-    }
-    ok
-}
-
 fn e2e(mode: &str) {
     let _one = ONE_AT_A_TIME
         .lock()
@@ -61,45 +32,17 @@ fn e2e(mode: &str) {
     let Some(py) = python("rclpy, diagnostic_msgs.msg, geometry_msgs.msg, std_msgs.msg") else {
         return;
     };
-    if mode == "action" && !interfaces(&py) {
+    if mode == "action" && !generated_interfaces(&py, "ste_vln_msgs.action") {
         return;
     }
     let Some(()) = netns_ok() else { return };
-    let (Some(sim), Some(gate)) = (sibling("sim"), sibling("collision_gate")) else {
-        return;
-    };
-    let out_dir = navigator_bin()
-        .parent()
-        .and_then(|d| d.parent())
-        .map_or_else(std::env::temp_dir, |t| t.join("e2e_sim"))
-        .join(mode);
-    let o = in_netns()
-        .arg(py)
-        .arg(repo_root().join("tests/oracles/e2e_sim.py"))
-        .arg(sim)
-        .arg(gate)
-        .arg(navigator_bin())
-        .arg(repo_root())
-        .arg(&out_dir)
-        .arg(mode)
-        .env("RUST_LOG", "info")
-        .output()
-        .expect("run tests/oracles/e2e_sim.py");
-    let out = String::from_utf8_lossy(&o.stdout);
-    let err = String::from_utf8_lossy(&o.stderr);
-    let log = |n: &str| {
-        let s = std::fs::read_to_string(out_dir.join(format!("{n}.log"))).unwrap_or_default();
-        let tail: Vec<&str> = s.lines().rev().take(25).collect();
-        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
-    };
-    assert!(
-        o.status.success() && out.contains("e2e: OK"),
-        "e2e_sim {mode} failed ({}):\n{out}\n--- stderr ---\n{err}\n--- navigator.log (tail) ---\n{}\n--- sim.log (tail) ---\n{}",
-        o.status,
-        log("navigator"),
-        log("sim")
+    run_stack(
+        &py,
+        "e2e_sim.py",
+        &format!("e2e_sim/{mode}"),
+        &[mode],
+        "e2e: OK",
     );
-    println!("{}", out.trim());
 }
 
 #[test]

@@ -14,19 +14,6 @@ mod support;
 
 use support::*;
 
-fn sibling(name: &str) -> Option<std::path::PathBuf> {
-    let p = navigator_bin().with_file_name(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    if p.is_file() {
-        Some(p)
-    } else {
-        skip(&format!(
-            "{} is missing: build it with `cargo build -p {name}`",
-            p.display()
-        ));
-        None
-    }
-}
-
 #[test]
 fn nav2_goals_are_followed_and_cancelled_by_a_new_instruction_and_by_stop() {
     let Some(_) = minilm() else { return };
@@ -36,49 +23,9 @@ fn nav2_goals_are_followed_and_cancelled_by_a_new_instruction_and_by_stop() {
     let Some(py) = python("rclpy, diagnostic_msgs.msg, geometry_msgs.msg, nav_msgs.msg") else {
         return;
     };
-    let ok = std::process::Command::new(&py)
-        .args(["-c", "import rclpy.action, nav2_msgs.action"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        skip(
-            "the venv has no rclpy package for nav2_msgs: run scripts/setup \
-             (tests/oracles/build_interfaces.py)",
-        );
+    if !generated_interfaces(&py, "nav2_msgs.action") {
         return;
     }
     let Some(()) = netns_ok() else { return };
-    let (Some(sim), Some(gate)) = (sibling("sim"), sibling("collision_gate")) else {
-        return;
-    };
-    let out_dir = navigator_bin()
-        .parent()
-        .and_then(|d| d.parent())
-        .map_or_else(std::env::temp_dir, |t| t.join("nav2_peer"));
-    let o = in_netns()
-        .arg(py)
-        .arg(repo_root().join("tests/oracles/nav2_peer.py"))
-        .arg(sim)
-        .arg(gate)
-        .arg(navigator_bin())
-        .arg(repo_root())
-        .arg(&out_dir)
-        .env("RUST_LOG", "info")
-        .output()
-        .expect("run tests/oracles/nav2_peer.py");
-    let out = String::from_utf8_lossy(&o.stdout);
-    let err = String::from_utf8_lossy(&o.stderr);
-    let log = |n: &str| {
-        let s = std::fs::read_to_string(out_dir.join(format!("{n}.log"))).unwrap_or_default();
-        let tail: Vec<&str> = s.lines().rev().take(30).collect();
-        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
-    };
-    assert!(
-        o.status.success() && out.contains("nav2: OK"),
-        "nav2_peer failed ({}):\n{out}\n--- stderr ---\n{err}\n--- navigator.log (tail) ---\n{}\n--- sim.log (tail) ---\n{}",
-        o.status,
-        log("navigator"),
-        log("sim")
-    );
-    println!("{}", out.trim());
+    run_stack(&py, "nav2_peer.py", "nav2_peer", &[], "nav2: OK");
 }

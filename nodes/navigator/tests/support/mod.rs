@@ -379,3 +379,74 @@ pub fn in_netns() -> Command {
     .env_remove("ROS_DOMAIN_ID");
     c
 }
+
+/// An executable of the workspace beside `navigator` (`cargo test --workspace` builds them),
+/// else None (after `skip`).
+pub fn sibling(name: &str) -> Option<PathBuf> {
+    let p = navigator_bin().with_file_name(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    if p.is_file() {
+        Some(p)
+    } else {
+        skip(&format!(
+            "{} is missing: build it with `cargo build -p {name}`",
+            p.display()
+        ));
+        None
+    }
+}
+
+/// Whether the venv's Python imports `modules` (the rclpy packages
+/// tests/oracles/build_interfaces.py generates), else false (after `skip`).
+pub fn generated_interfaces(py: &Path, modules: &str) -> bool {
+    let ok = Command::new(py)
+        .args(["-c", &format!("import rclpy.action, {modules}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        skip(&format!(
+            "the venv cannot import {modules}: run scripts/setup (tests/oracles/build_interfaces.py)"
+        ));
+    }
+    ok
+}
+
+/// Run a live-stack oracle (`sim run` + `collision_gate` + `navigator`, started by the script
+/// inside this test's private network namespace): `py SCRIPT SIM GATE NAVIGATOR ROOT OUT_DIR
+/// EXTRA...`, logs in `target/<out>/`. Asserts it exits 0 and prints `ok_marker`; on failure
+/// the message carries the tails of the navigator's and the simulator's logs.
+pub fn run_stack(py: &Path, script: &str, out: &str, extra: &[&str], ok_marker: &str) {
+    let (Some(sim), Some(gate)) = (sibling("sim"), sibling("collision_gate")) else {
+        return;
+    };
+    let out_dir = navigator_bin()
+        .parent()
+        .and_then(|d| d.parent())
+        .map_or_else(std::env::temp_dir, |t| t.join(out));
+    let o = in_netns()
+        .arg(py)
+        .arg(repo_root().join("tests/oracles").join(script))
+        .arg(sim)
+        .arg(gate)
+        .arg(navigator_bin())
+        .arg(repo_root())
+        .arg(&out_dir)
+        .args(extra)
+        .env("RUST_LOG", "info")
+        .output()
+        .unwrap_or_else(|e| panic!("run tests/oracles/{script}: {e}"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let log = |n: &str| {
+        let s = std::fs::read_to_string(out_dir.join(format!("{n}.log"))).unwrap_or_default();
+        let tail: Vec<&str> = s.lines().rev().take(30).collect();
+        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+    };
+    assert!(
+        o.status.success() && stdout.contains(ok_marker),
+        "{script} {extra:?} failed ({}):\n{stdout}\n--- stderr ---\n{err}\n--- navigator.log (tail) ---\n{}\n--- sim.log (tail) ---\n{}",
+        o.status,
+        log("navigator"),
+        log("sim")
+    );
+    println!("{}", stdout.trim());
+}
