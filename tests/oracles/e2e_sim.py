@@ -42,6 +42,20 @@ THIRSTY = "I am thirsty, find the water for me"
 FINAL = ("arrived", "failed", "stopped")
 
 
+def proc_usage(pid):
+    """`cpu X s, peak RSS Y MiB` of a running process (Linux /proc), or why not."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        ticks = os.sysconf("SC_CLK_TCK")
+        cpu = (int(fields[11]) + int(fields[12])) / ticks  # utime + stime
+        with open(f"/proc/{pid}/status") as f:
+            hwm = next(int(l.split()[1]) for l in f if l.startswith("VmHWM:"))
+        return f"cpu {cpu:.1f} s, peak RSS {hwm / 1024:.0f} MiB"
+    except (OSError, StopIteration, ValueError, IndexError) as e:
+        return f"usage unknown ({e})"
+
+
 def main(sim_bin, gate_bin, nav_bin, root, out, mode):
     os.makedirs(out, exist_ok=True)
     rate = os.environ.get("E2E_RATE", "1.0")
@@ -185,6 +199,9 @@ def main(sim_bin, gate_bin, nav_bin, root, out, mode):
         if mode == "preempt" and final_state == "arrived":
             say("Stop!", lambda: got["state"] == "stopped")
     finally:
+        # the busy navigator's cost, for BENCHMARKS.md: CPU seconds (user + system) and peak
+        # resident memory over the whole run, read from /proc before it stops
+        usage = proc_usage(procs["navigator"].pid)
         for n in ("navigator", "gate", "sim"):
             p = procs[n]
             if p.poll() is None:
@@ -202,7 +219,7 @@ def main(sim_bin, gate_bin, nav_bin, root, out, mode):
     in_pantry = PANTRY[0][0] <= x <= PANTRY[1][0] and PANTRY[0][1] <= y <= PANTRY[1][1]
     report = (f"state {final_state} ({final_msg!r}), stop at ({x:.2f}, {y:.2f}), {d:.2f} m from the "
               f"water dispenser, collisions {s.get('collisions')}, sim {s.get('sim_time_s')} s, "
-              f"wall {time.monotonic() - t0:.0f} s, states {got['states']}")
+              f"wall {time.monotonic() - t0:.0f} s, states {got['states']}; navigator {usage}")
     assert final_state == "arrived", "not arrived: " + report
     assert s.get("collisions") == 0, "collisions: " + report
     assert in_pantry and d <= 1.0, "not at the water dispenser: " + report
