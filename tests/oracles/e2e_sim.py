@@ -28,6 +28,8 @@ import sys
 import time
 
 import rclpy
+
+import stack
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -57,31 +59,9 @@ def proc_usage(pid):
 
 
 def main(sim_bin, gate_bin, nav_bin, root, out, mode):
-    os.makedirs(out, exist_ok=True)
     rate = os.environ.get("E2E_RATE", "1.0")
     wall_budget = float(os.environ.get("E2E_WALL_S", "420"))
-    params = os.path.join(root, "params/leo.yaml")
-    kg = os.path.join(root, "data/office_kg/office.kg")
-    logs = {n: open(os.path.join(out, f"{n}.log"), "w") for n in ("sim", "gate", "navigator")}
-    summary = os.path.join(out, "sim_summary.json")
-    # the gate and the navigator share an iceoryx2 service of this run: shared memory is not
-    # private to the network namespace, and a navigator of another test would steer this gate
-    service = f"ste_vln/e2e_{os.getpid()}"
-    procs = {
-        "sim": subprocess.Popen(
-            [sim_bin, "run", "--world", os.path.join(root, "nodes/sim/worlds/office.yaml"),
-             "--start", START, "--rate", rate, "--camera-hz", "5", "--summary-json", summary,
-             "--ros-args"], stdout=logs["sim"], stderr=subprocess.STDOUT),
-        "gate": subprocess.Popen(
-            [gate_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
-             "-p", f"navigator_intent_service:={service}"],
-            stdout=logs["gate"], stderr=subprocess.STDOUT),
-        "navigator": subprocess.Popen(
-            [nav_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
-             "-p", f"navigator_intent_service:={service}",
-             "-p", f"kg_file:={kg}", "-p", "status_period:=0.5"],
-            stdout=logs["navigator"], stderr=subprocess.STDOUT),
-    }
+    procs, summary = stack.start(sim_bin, gate_bin, nav_bin, root, out, START, rate=rate)
     rclpy.init(args=[])
     node = rclpy.create_node("e2e_client")
     got = {"state": None, "states": [], "message": "", "pose": None}

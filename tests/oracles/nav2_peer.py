@@ -32,6 +32,8 @@ import threading
 import time
 
 import rclpy
+
+import stack
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -173,31 +175,9 @@ class StandInNav2:
 
 
 def main(sim_bin, gate_bin, nav_bin, root, out):
-    os.makedirs(out, exist_ok=True)
-    params = os.path.join(root, "params/leo.yaml")
-    kg = os.path.join(root, "data/office_kg/office.kg")
-    logs = {n: open(os.path.join(out, f"{n}.log"), "w") for n in ("sim", "gate", "navigator")}
-    summary = os.path.join(out, "sim_summary.json")
-    # the gate and the navigator share an iceoryx2 service of this run: shared memory is not
-    # private to the network namespace, and a navigator of another test would steer this gate
-    service = f"ste_vln/e2e_{os.getpid()}"
-    procs = {
-        "sim": subprocess.Popen(
-            [sim_bin, "run", "--world", os.path.join(root, "nodes/sim/worlds/office.yaml"),
-             "--start", START, "--rate", "1.0", "--camera-hz", "5", "--summary-json", summary,
-             "--ros-args"], stdout=logs["sim"], stderr=subprocess.STDOUT),
-        "gate": subprocess.Popen(
-            [gate_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
-             "-p", f"navigator_intent_service:={service}"],
-            stdout=logs["gate"], stderr=subprocess.STDOUT),
-        "navigator": subprocess.Popen(
-            [nav_bin, "--ros-args", "--params-file", params, "-p", "use_sim_time:=true",
-             "-p", f"navigator_intent_service:={service}",
-             "-p", f"kg_file:={kg}", "-p", "status_period:=0.5", "-p", "goal_output:=nav2",
-             # one forward view per decision: the Nav2 plumbing is under test, not the panorama
-             "-p", "panorama_mode:=forward"],
-            stdout=logs["navigator"], stderr=subprocess.STDOUT),
-    }
+    # one forward view per decision: the Nav2 plumbing is under test, not the panorama
+    procs, summary = stack.start(sim_bin, gate_bin, nav_bin, root, out, START,
+                                 nav_params=("goal_output:=nav2", "panorama_mode:=forward"))
     rclpy.init(args=[])
     node = rclpy.create_node("nav2_stand_in")
     nav2 = StandInNav2(node)
