@@ -459,33 +459,25 @@ impl RosNode {
     }
 
     fn create_param_servers(&mut self) -> Result<ParamServers, NodeError> {
-        let fqn = self.fully_qualified_name();
-        let qos = ros2_client::QosProfile::publisher_default()
-            .history(ros2_client::qos::History::KeepLast { depth: 10 });
-        macro_rules! server {
-            ($svc:literal, $ty:literal) => {{
-                let n = Name::new(&fqn, $svc).map_err(|e| NodeError::Name {
-                    name: format!("{fqn}/{}", $svc),
-                    cause: format!("{e:?}"),
-                })?;
-                self.node
-                    .create_server(
-                        ServiceMapping::Enhanced,
-                        &n,
-                        &ServiceTypeName::new("rcl_interfaces", $ty),
-                        qos.clone(),
-                        qos.clone(),
-                    )
-                    .map_err(create(format!("service {fqn}/{}", $svc)))?
-            }};
-        }
         Ok(ParamServers {
-            get: server!("get_parameters", "GetParameters"),
-            types: server!("get_parameter_types", "GetParameterTypes"),
-            set: server!("set_parameters", "SetParameters"),
-            set_atomic: server!("set_parameters_atomically", "SetParametersAtomically"),
-            list: server!("list_parameters", "ListParameters"),
-            describe: server!("describe_parameters", "DescribeParameters"),
+            get: self.service_server("get_parameters", "rcl_interfaces", "GetParameters")?,
+            types: self.service_server(
+                "get_parameter_types",
+                "rcl_interfaces",
+                "GetParameterTypes",
+            )?,
+            set: self.service_server("set_parameters", "rcl_interfaces", "SetParameters")?,
+            set_atomic: self.service_server(
+                "set_parameters_atomically",
+                "rcl_interfaces",
+                "SetParametersAtomically",
+            )?,
+            list: self.service_server("list_parameters", "rcl_interfaces", "ListParameters")?,
+            describe: self.service_server(
+                "describe_parameters",
+                "rcl_interfaces",
+                "DescribeParameters",
+            )?,
         })
     }
 

@@ -462,6 +462,30 @@ pub fn serve(
     Ok(LifecycleServer { machine })
 }
 
+/// [`serve`] for a node driven by a [`crate::Driver`]: each state becomes the input
+/// `to_input(state)` on `tx` (the driver's sender). With `autostart: false` the unconfigured
+/// state is queued first, so the core never runs as active before a lifecycle manager says so.
+pub fn serve_into<I: Send + 'static>(
+    node: &mut RosNode,
+    autostart: bool,
+    tx: async_channel::Sender<I>,
+    to_input: impl Fn(Primary) -> Option<I> + Send + 'static,
+) -> Result<LifecycleServer, NodeError> {
+    if !autostart && let Some(i) = to_input(Primary::Unconfigured) {
+        tx.try_send(i).map_err(|e| NodeError::Create {
+            what: "the initial lifecycle state".into(),
+            cause: e.to_string(),
+        })?;
+    }
+    serve(node, autostart, move |state| {
+        if let Some(i) = to_input(state)
+            && tx.send_blocking(i).is_err()
+        {
+            tracing::warn!("lifecycle change after the core stopped");
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

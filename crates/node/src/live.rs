@@ -208,27 +208,14 @@ pub fn run<N: NodeCodec>(args: RosArgs) -> anyhow::Result<()> {
     let name = node.name().to_owned();
     let diag = node.diagnostics_on(&wiring.diagnostics_topic, &name)?;
     // a managed node: lifecycle services, its state handed to the core as an input
-    let _lifecycle = match N::lifecycle_input(Primary::Active) {
-        Some(_) => {
+    let _lifecycle = N::lifecycle_input(Primary::Active)
+        .is_some()
+        .then(|| {
             let autostart = node.params().bool("autostart").unwrap_or(true);
-            let tx = driver.sender();
-            if !autostart && let Some(i) = N::lifecycle_input(Primary::Unconfigured) {
-                // queued first: the core never runs active before a lifecycle manager says so
-                tx.try_send(i)
-                    .map_err(|e| anyhow::anyhow!("queueing the lifecycle state: {e}"))?;
-            }
-            let server = crate::lifecycle::serve(&mut node, autostart, move |state| {
-                if let Some(i) = N::lifecycle_input(state)
-                    && tx.send_blocking(i).is_err()
-                {
-                    tracing::warn!("lifecycle change after the core stopped");
-                }
-            })
-            .context("lifecycle services")?;
-            Some(server)
-        }
-        None => None,
-    };
+            crate::lifecycle::serve_into(&mut node, autostart, driver.sender(), N::lifecycle_input)
+        })
+        .transpose()
+        .context("lifecycle services")?;
     node.start()?;
 
     let node_name = node.name().to_string();

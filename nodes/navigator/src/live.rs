@@ -135,22 +135,14 @@ pub fn run(args: RosArgs) -> anyhow::Result<()> {
         act_rx,
     )?;
     // a managed node: its lifecycle state reaches the core as an input
-    let lifecycle_tx = driver.sender();
-    let lifecycle = |s: Primary| Input::Lifecycle {
-        active: s == Primary::Active,
-        label: s.label(),
-    };
-    if !p.autostart {
-        lifecycle_tx
-            .try_send(lifecycle(Primary::Unconfigured))
-            .context("queueing the lifecycle state")?;
-    }
-    let _lifecycle = ste_node::lifecycle::serve(&mut node, p.autostart, move |s| {
-        if lifecycle_tx.send_blocking(lifecycle(s)).is_err() {
-            tracing::warn!("lifecycle change after the core stopped");
-        }
-    })
-    .context("lifecycle services")?;
+    let _lifecycle =
+        ste_node::lifecycle::serve_into(&mut node, p.autostart, driver.sender(), |s| {
+            Some(Input::Lifecycle {
+                active: s == Primary::Active,
+                label: s.label(),
+            })
+        })
+        .context("lifecycle services")?;
     node.start()?;
     tracing::info!(node = %node.fully_qualified_name(), "navigator ready; waiting for an instruction");
 
