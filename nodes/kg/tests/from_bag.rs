@@ -59,6 +59,46 @@ fn ok(o: &Output, what: &str) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
+/// `kg build --from-bag BAG --rooms ROOMS --out OUT --sample-hz 0 EXTRA...`, then `kg verify`
+/// (must say OK) and `kg info --json` (a real, non-synthetic EfficientNet-Lite0 graph). Returns
+/// the build's log and the info.
+fn build_verified(
+    bag: &Path,
+    rooms: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> (String, serde_json::Value) {
+    let (b, r, o) = (
+        bag.to_str().unwrap(),
+        rooms.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let mut args = vec![
+        "build",
+        "--from-bag",
+        b,
+        "--rooms",
+        r,
+        "--out",
+        o,
+        "--sample-hz",
+        "0",
+    ];
+    args.extend_from_slice(extra);
+    let built = kg(&args);
+    let log = String::from_utf8_lossy(&built.stderr).into_owned();
+    assert!(built.status.success(), "kg build --from-bag: {log}");
+    let v = ok(&kg(&["verify", "--kg", o]), "kg verify");
+    assert!(v.starts_with("OK "), "{v}");
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&kg(&["info", "--kg", o, "--json"]), "kg info")).unwrap();
+    let meta = &info["metadata"];
+    assert_eq!(meta["video_encoder"], "efficientnet-lite0", "{info}");
+    assert_eq!(meta["synthetic"], "false", "{info}");
+    assert_eq!(meta["video_dim"], "1280", "{info}");
+    (log, info)
+}
+
 #[test]
 fn tour_bag_to_graph_verify_query_and_encoder_check() {
     if let Some(m) = models_missing(&["efficientnet-lite0"]) {
@@ -80,35 +120,9 @@ fn tour_bag_to_graph_verify_query_and_encoder_check() {
     );
     std::fs::write(&rooms, sim::tour::rooms_yaml(&world)).unwrap();
     let out = dir.path().join("office.kg");
-    let (b, r, o) = (
-        bag.to_str().unwrap(),
-        rooms.to_str().unwrap(),
-        out.to_str().unwrap(),
-    );
-    let built = kg(&[
-        "build",
-        "--from-bag",
-        b,
-        "--rooms",
-        r,
-        "--out",
-        o,
-        "--sample-hz",
-        "0",
-    ]);
-    let log = String::from_utf8_lossy(&built.stderr).into_owned();
-    assert!(built.status.success(), "kg build --from-bag: {log}");
+    let o = out.to_str().unwrap();
+    let (log, info) = build_verified(&bag, &rooms, &out, &[]);
     assert!(log.contains("water dispenser"), "{log}");
-
-    let v = ok(&kg(&["verify", "--kg", o]), "kg verify");
-    assert!(v.starts_with("OK "), "{v}");
-
-    let info: serde_json::Value =
-        serde_json::from_str(&ok(&kg(&["info", "--kg", o, "--json"]), "kg info")).unwrap();
-    let meta = &info["metadata"];
-    assert_eq!(meta["video_encoder"], "efficientnet-lite0");
-    assert_eq!(meta["synthetic"], "false");
-    assert_eq!(meta["video_dim"], "1280");
     assert!(info["stats"]["events"].as_u64().unwrap() >= 1, "{info}");
     assert!(info["stats"]["scenes"].as_u64().unwrap() >= 5, "{info}");
 
@@ -363,39 +377,13 @@ fn tum_frames_with_ground_truth_poses_build_a_graph() {
     )
     .unwrap();
     let out = dir.path().join("tum.kg");
-    let (b, r, o) = (
-        bag.to_str().unwrap(),
-        rooms.to_str().unwrap(),
-        out.to_str().unwrap(),
-    );
+    let o = out.to_str().unwrap();
     // fr1 colour intrinsics: fx = 517.3 px over 640 px → 63.5° horizontal field of view
-    let built = kg(&[
-        "build",
-        "--from-bag",
-        b,
-        "--rooms",
-        r,
-        "--out",
-        o,
-        "--sample-hz",
-        "0",
-        "--hfov-deg",
-        "63.5",
-    ]);
-    let log = String::from_utf8_lossy(&built.stderr).into_owned();
-    assert!(built.status.success(), "kg build --from-bag: {log}");
+    let (log, _) = build_verified(&bag, &rooms, &out, &["--hfov-deg", "63.5"]);
     assert!(
         !log.contains("using /odom poses"),
         "the poses must come from /tf: {log}"
     );
-    let v = ok(&kg(&["verify", "--kg", o]), "kg verify");
-    assert!(v.starts_with("OK "), "{v}");
-    let info: serde_json::Value =
-        serde_json::from_str(&ok(&kg(&["info", "--kg", o, "--json"]), "kg info")).unwrap();
-    let meta = &info["metadata"];
-    assert_eq!(meta["video_encoder"], "efficientnet-lite0", "{info}");
-    assert_eq!(meta["synthetic"], "false", "{info}");
-    assert_eq!(meta["video_dim"], "1280", "{info}");
 
     let g = ste_kg::Kg::open(&out).unwrap();
     let n = g.num_nodes() as u32;
