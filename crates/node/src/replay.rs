@@ -281,6 +281,15 @@ pub fn replay<N: NodeCodec>(
     for msg in bag.messages(&Filter::topics(topic_names.clone()))? {
         let msg = msg?;
         let t = i64::try_from(msg.log_time_ns).unwrap_or(i64::MAX);
+        if first.is_none()
+            && !params.bool("autostart").unwrap_or(true)
+            && let Some(i) = N::lifecycle_input(crate::lifecycle::Primary::Unconfigured)
+        {
+            // a managed node under `autostart: false`, as live without a lifecycle manager:
+            // it stays unconfigured
+            let out = core.handle(Time(t), i);
+            codec.encode(&core, Time(t), out, &mut sink);
+        }
         first.get_or_insert(t);
         last = t;
         // ticks due before the message, in time order (ties: declaration order)

@@ -742,3 +742,62 @@ fn replay_grid_is_built_from_scans_odometry_and_tf_static() {
         "use_tf_static:=false still read /tf_static"
     );
 }
+
+/// `autostart:=false` is applied in replay as live: with no lifecycle manager the gate stays
+/// unconfigured, so every command of the office bag (which drives at up to 0.26 m/s) comes out
+/// zero, each state saying `inactive`; with the default every command is decided as usual.
+#[test]
+fn replay_applies_autostart_false_as_an_unconfigured_gate() {
+    use ste_msgs::ste_vln_msgs::GateState;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let input = root.join("bags/office/office.mcap");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("unconfigured.mcap");
+    replay_ok(&input, &out, &["--ros-args", "-p", "autostart:=false"]);
+    let bag = Bag::open(&out).expect("open");
+    let mut n = 0;
+    for m in bag
+        .messages(&Filter::topics(["/cmd_vel"]))
+        .expect("messages")
+    {
+        let tw: Twist = bag.decode_typed(&m.expect("message")).expect("twist");
+        assert_eq!(
+            (tw.linear.x, tw.angular.z),
+            (0.0, 0.0),
+            "passed while inactive"
+        );
+        n += 1;
+    }
+    assert!(n > 100, "{n} outputs");
+    let reasons: Vec<String> = bag
+        .messages(&Filter::topics(["/collision_gate/state"]))
+        .expect("messages")
+        .map(|m| {
+            let s: GateState = bag.decode_typed(&m.expect("message")).expect("state");
+            s.reason
+        })
+        .collect();
+    // every decision says inactive; the last is the replay's shutdown (which comes first)
+    let (last, rest) = reasons.split_last().expect("states");
+    assert!(last.starts_with("shutdown"), "last reason `{last}`");
+    for r in rest {
+        assert!(r.starts_with("inactive"), "reason `{r}`");
+    }
+    let active = dir.path().join("active.mcap");
+    replay_ok(&input, &active, &[]);
+    let bag = Bag::open(&active).expect("open");
+    let moving = bag
+        .messages(&Filter::topics(["/cmd_vel"]))
+        .expect("messages")
+        .filter(|m| {
+            let tw: Twist = bag
+                .decode_typed(m.as_ref().expect("message"))
+                .expect("twist");
+            tw.linear.x > 0.0
+        })
+        .count();
+    assert!(
+        moving > 10,
+        "the default gate passes the bag's commands ({moving})"
+    );
+}

@@ -243,6 +243,17 @@ pub fn replay(
     for msg in bag.messages(&Filter::topics(names))? {
         let msg = msg?;
         let t = i64::try_from(msg.log_time_ns).unwrap_or(i64::MAX);
+        if next_tick.is_none() && !p.autostart {
+            // as live without a lifecycle manager: the node stays unconfigured
+            let o = nav.handle(
+                t,
+                Input::Lifecycle {
+                    active: false,
+                    label: "unconfigured",
+                },
+            );
+            emit(&mut w, &topics, t, o, &mut s)?;
+        }
         let nt = next_tick.get_or_insert(t);
         while *nt <= t {
             let now = *nt;

@@ -206,3 +206,32 @@ fn bad_parameters_and_missing_kg_refuse_to_start() {
         "{e}"
     );
 }
+
+/// `autostart:=false` is applied in replay as live: with no lifecycle manager the navigator stays
+/// unconfigured and refuses the instruction (no goal pose, the status says why).
+#[test]
+fn replay_applies_autostart_false_as_an_unconfigured_navigator() {
+    let Some(_) = minilm() else { return };
+    let Some(py) = python("rosbags") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("run.mcap");
+    write_run_bag(&input, 4.0, 3.0, "find the sink", &[]);
+    let out = dir.path().join("o.mcap");
+    let mut extra = FORWARD.to_vec();
+    extra.push("autostart:=false");
+    replay(&input, &out, &extra);
+    let o = Command::new(py)
+        .arg(repo_root().join("tests/oracles/nav_replay_check.py"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["goals"].as_array().unwrap().is_empty(), "{v}");
+    assert!(
+        v["status_messages"].as_array().unwrap().iter().any(|m| m
+            .as_str()
+            .unwrap()
+            .contains("instruction refused: lifecycle state `unconfigured`")),
+        "{v}"
+    );
+}
